@@ -451,6 +451,7 @@ pub fn period_setup(
             PeriodKind::SingleSupport => state.t + 0.6 * nominal,
             PeriodKind::DoubleSupport => state.t + 0.25 * nominal,
         },
+        nominal_duration: nominal,
         end_posture: match kind {
             PeriodKind::SingleSupport => targets.heel_strike_posture,
             PeriodKind::DoubleSupport => targets.toe_off_posture,

@@ -176,6 +176,23 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode, CliError> {
         black_box(internal.evaluate(&x0, &tau6, true, &mut evaluation));
         black_box(&evaluation);
     }));
+    // One plant step (0.1 ms, compliant contact, both feet down, passive torques only).
+    let plant = &prepared.plant;
+    let mut events = Vec::new();
+    measurements.push(time("plant_step_double_support", 31, 2_000, |_| {
+        let mut state = prepared.initial.clone();
+        events.clear();
+        black_box(plant.step(&mut state, &gaitmpc::plant::NoTorque, &mut events)).ok();
+        black_box(&state);
+    }));
+    // One internal-model RK4 step (5 ms) with projection, values only.
+    measurements.push(time("internal_model_ss_rk4_step", 31, 500, |i| {
+        let mut x = x0;
+        let scale = 0.01 * (i & 7) as f64;
+        black_box(internal.step(&mut x, 0.0, 0.005, &|_, _| [scale; 6]));
+        black_box(&x);
+    }));
+    measurements.extend(single_support_evaluation(&prepared));
     let cycle = if args.quick {
         None
     } else {
@@ -254,4 +271,68 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode, CliError> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The MPC's NLP of a first single-support step (Subject 2, stance foot flat at a Table 4.1
+/// toe-off pose): one evaluation of values and exact derivatives (prediction over the horizon
+/// with forward sensitivities, costs, constraints), and the same per prediction node.
+fn single_support_evaluation(prepared: &run::Prepared) -> Vec<Measurement> {
+    use gaitmpc::cycle::{self, CYCLE, DOUBLE_SUPPORT_FRACTION};
+    use gaitmpc::mpc::{JointRoles, PeriodController, base::base_torques};
+    let bands = gaitmpc::subject::normative::angle_bands(gaitmpc::subject::AngleSource::Winter);
+    let (step, speed) = gaitmpc::study::TABLE_4_1_STEP_SPEED;
+    let cycle_time = prepared.targets.cycle_time_s();
+    let Some(state) = gaitmpc::study::TABLE_4_1.iter().find_map(|&pelvis| {
+        cycle::toe_off_state(
+            &prepared.plant,
+            bands,
+            &prepared.clinical,
+            step,
+            pelvis,
+            speed,
+            cycle_time,
+        )
+    }) else {
+        return Vec::new();
+    };
+    let (kind, lead) = CYCLE[1];
+    let config = &prepared.inputs.config;
+    let nominal = (0.5 - DOUBLE_SUPPORT_FRACTION) * cycle_time;
+    let mass = run::total_mass(&prepared.plant);
+    let setup = cycle::period_setup(
+        &prepared.plant,
+        config,
+        &prepared.targets,
+        &state,
+        kind,
+        lead,
+        nominal,
+        mass,
+    );
+    let roles = JointRoles::single_support(lead, &config.pd);
+    let base = base_torques(kind, lead, &roles, state.t, nominal, mass);
+    let mut controller = PeriodController::new(
+        &prepared.plant,
+        setup,
+        config,
+        base,
+        state.t + nominal,
+        &state,
+    );
+    let (nodes, _variables, times) = controller.time_evaluations(&state, 31);
+    let full = 1e9 * median(times);
+    vec![
+        Measurement {
+            name: "mpc_ss_nlp_evaluation_with_sensitivities",
+            median_ns: full,
+            batches: 31,
+            calls_per_batch: 1,
+        },
+        Measurement {
+            name: "  per prediction node (RK4 step + sensitivities)",
+            median_ns: full / nodes.max(1) as f64,
+            batches: 31,
+            calls_per_batch: 1,
+        },
+    ]
 }

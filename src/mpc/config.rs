@@ -133,6 +133,10 @@ pub struct SingleSupportCosts {
     /// allows (not in the thesis; 0 in the faithful preset).
     #[serde(default)]
     pub forward_velocity: f64,
+    /// (duration − nominal)² (1/s²), the nominal being 40 % of the cycle 2L/v that the step
+    /// length and speed targets imply (not in the thesis; 0 in the faithful preset).
+    #[serde(default)]
+    pub duration: f64,
     /// Dynamic effort Σ τ² Δt over the active joint torques (1/(N²·m²·s)), thesis eq. 3.3.
     pub effort: f64,
     /// Work on the COM: Σ (ΔE_COM)² per step, thesis eq. 3.1–3.2 (1/J²).
@@ -245,9 +249,9 @@ pub struct MpcConfig {
 }
 
 impl MpcConfig {
-    /// The default configuration: what works best, with the evidence in `docs/mpc-basis.md`.
+    /// The default configuration: what works best, with the evidence in `docs/mpc.md`.
     ///
-    /// PD gains from the feasibility probe (`NOTES-mpc.md`): τ = 800·θ_hat + 80·θ̇_hat on the
+    /// PD gains from the single-support feasibility probe that preceded this project (`docs/mpc.md`): τ = 800·θ_hat + 80·θ̇_hat on the
     /// stance hip, τ = −600·(knee − 5°) − 40·knee rate on the stance knee.
     pub fn default_preset() -> Self {
         MpcConfig {
@@ -268,7 +272,7 @@ impl MpcConfig {
                 step_iterations: 8,
                 step_wall_time_s: 30.0,
                 apply_improving_plans: false,
-                single_support_switches: true,
+                single_support_switches: false,
                 double_support_switches: true,
             },
             pd: PdSettings {
@@ -283,18 +287,19 @@ impl MpcConfig {
                 single_support: SingleSupportCosts {
                     step_length: 1.0e4,
                     forward_velocity: 1.0e3,
-                    effort: 1.0e-2,
+                    duration: 1.0e4,
+                    effort: 1.0e-3,
                     com_work: 0.0,
                     fatigue: 0.0,
-                    end_posture: 1.0e2,
+                    end_posture: 1.0e3,
                 },
                 double_support: DoubleSupportCosts {
                     forward_velocity: 1.0e3,
                     upward_velocity: 1.0e3,
-                    effort: 1.0e-2,
+                    effort: 1.0e-3,
                     com_work: 0.0,
                     fatigue: 0.0,
-                    end_posture: 1.0e2,
+                    end_posture: 0.0,
                 },
             },
             constraints: ConstraintSettings {
@@ -304,7 +309,7 @@ impl MpcConfig {
                 clearance_ramp_s: 0.06,
                 min_normal_force_n: 10.0,
                 friction_coefficient: 0.8,
-                path_node_stride: 5,
+                path_node_stride: 3,
                 limit_node_stride: 10,
                 ground_tolerance_m: 0.003,
                 step_length_equality: false,
@@ -331,6 +336,7 @@ impl MpcConfig {
         c.costs.single_support.effort = 0.0;
         c.costs.single_support.forward_velocity = 0.0;
         c.costs.single_support.end_posture = 0.0;
+        c.costs.single_support.duration = 0.0;
         c.costs.double_support.end_posture = 0.0;
         c.costs.double_support.effort = 0.0;
         c.costs.double_support.upward_velocity = 1.0e3;

@@ -31,7 +31,7 @@ use crate::basis::{
     BSplineBasis, BSplineKnots, LaguerreBasis, LaguerreInterpolation, TorqueBasis, refit,
 };
 use crate::contact::NP;
-use crate::internal::{InternalModel, join};
+use crate::internal::{InternalModel, State, join};
 use crate::model::NQ;
 use crate::model::eom::Topology;
 use crate::plant::{ContactEvent, FootEvent, Plant, PlantSample, PlantState, foot_events};
@@ -201,6 +201,9 @@ pub struct PeriodController<'a> {
     continuation: Option<(Vec<f64>, f64)>,
     /// The last solve's final trust radius and penalty parameter.
     solver_state: Option<(f64, f64)>,
+    /// Whether the next solve records its plan's diagnostics (open-loop studies).
+    diagnose: bool,
+    diagnostics: Option<PlanDiagnostics>,
 }
 
 /// Largest constraint violation of an unconverged result that is still applied (scaled rows:
@@ -305,6 +308,8 @@ impl<'a> PeriodController<'a> {
             heel_off_time: None,
             continuation: None,
             solver_state: None,
+            diagnose: false,
+            diagnostics: None,
         }
     }
 
@@ -451,7 +456,18 @@ impl<'a> PeriodController<'a> {
     /// Diagnostic (not MPC): one solve from `state` with the first step's iteration budget,
     /// the plan applied to the controller, and the plan's diagnostics at the result.
     pub fn open_loop(&mut self, state: &PlantState) -> (StepStats, Option<PlanDiagnostics>) {
+        self.diagnose = true;
         let stats = self.plan_step(state, true);
+        self.diagnose = false;
+        (stats, self.diagnostics.take())
+    }
+
+    /// The data of a first step's NLP from `state` (no solve): setup, law, projected initial
+    /// state and every coefficient active.
+    fn first_step_parts(
+        &mut self,
+        state: &PlantState,
+    ) -> (PeriodSetup, ControlLaw, State, Vec<usize>) {
         let topology = topology(
             self.setup.kind,
             self.setup.lead,
@@ -460,11 +476,54 @@ impl<'a> PeriodController<'a> {
         self.internal.set_topology(topology, &state.q);
         let mut x0 = join(&state.q, &state.qd);
         self.internal.project(&mut x0);
-        let n = self.law.plan.functions();
-        let active: Vec<usize> = (0..self.law.roles.mpc.len() * n).collect();
+        let coefficients = self.law.roles.mpc.len() * self.law.plan.functions();
         let mut setup = self.setup.clone();
         setup.heel_off_guess = self.heel_off_time.unwrap_or(setup.heel_off_guess);
-        let law = self.law.clone();
+        (setup, self.law.clone(), x0, (0..coefficients).collect())
+    }
+
+    /// Diagnostic and test hook: the NLP of a first step from `state`, at its warm start with
+    /// every coefficient moved by a seeded pseudo-random offset of up to ±`offset_nm` (N·m),
+    /// checked against central differences. Returns the worst relative errors, worst first
+    /// (see [`finite_difference_errors`]), or `None` when the point does not evaluate.
+    pub fn derivative_check(
+        &mut self,
+        state: &PlantState,
+        offset_nm: f64,
+        seed: u64,
+    ) -> Option<Vec<(f64, String)>> {
+        let (setup, law, x0, active) = self.first_step_parts(state);
+        let coefficients = active.len();
+        let mut problem = MpcProblem::new(
+            &setup,
+            self.config,
+            &self.internal,
+            &law,
+            state.t,
+            x0,
+            active,
+        );
+        let mut z = problem.initial_point();
+        let mut random = seed;
+        for value in z.iter_mut().take(coefficients) {
+            random = random
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            *value += offset_nm * (2.0 * ((random >> 11) as f64 / (1u64 << 53) as f64) - 1.0);
+        }
+        finite_difference_errors(&mut problem, &z)
+    }
+
+    /// Benchmark hook: `repetitions` evaluations, values and exact derivatives, of a first
+    /// step's NLP from `state` (prediction with forward sensitivities, costs, constraints).
+    /// Returns (prediction nodes, variables, wall time of each evaluation in s).
+    pub fn time_evaluations(
+        &mut self,
+        state: &PlantState,
+        repetitions: usize,
+    ) -> (usize, usize, Vec<f64>) {
+        use crate::solver::{EvalLevel, NlpEval};
+        let (setup, law, x0, active) = self.first_step_parts(state);
         let mut problem = MpcProblem::new(
             &setup,
             self.config,
@@ -475,7 +534,20 @@ impl<'a> PeriodController<'a> {
             active,
         );
         let z = problem.initial_point();
-        (stats, problem.diagnostics(&z).ok())
+        let dims = problem.dims();
+        let mut evaluation = NlpEval::new(dims);
+        let times = (0..repetitions)
+            .map(|_| {
+                let started = Instant::now();
+                let _ = std::hint::black_box(problem.evaluate(
+                    &z,
+                    EvalLevel::ValuesAndDerivatives,
+                    &mut evaluation,
+                ));
+                started.elapsed().as_secs_f64()
+            })
+            .collect();
+        (problem.rollout_nodes(), dims.variables, times)
     }
 
     /// One MPC step at the plant's current state: re-plan and keep or replace the plan.
@@ -726,6 +798,10 @@ impl<'a> PeriodController<'a> {
             let (coefficients, _, end_time) = problem.decode(&result.x);
             self.continuation = Some((coefficients, end_time));
         }
+        if self.diagnose && !result.x.is_empty() {
+            // On the solve's own grid and segments, at its result.
+            self.diagnostics = problem.diagnostics(&result.x).ok();
+        }
         StepStats {
             t: t0,
             horizon_steps: steps,
@@ -750,17 +826,26 @@ impl<'a> PeriodController<'a> {
 
 /// Diagnostic: the NLP's derivatives at `z` against central differences (prints the worst).
 fn fd_check(problem: &mut MpcProblem, z: &[f64]) {
+    let Some(worst) = finite_difference_errors(problem, z) else {
+        eprintln!("fd check: evaluation failed");
+        return;
+    };
+    for (e, text) in worst.iter().take(6) {
+        eprintln!("  fd check {e:.2e}: {text}");
+    }
+}
+
+/// Every entry of the objective gradient and the constraint Jacobians at `z` against central
+/// differences (step 1e-4 in the coefficients, N·m; 1e-6 in the time variables, s), as
+/// (|fd − exact| / (1 + |fd|), description), worst first; `None` when `z` does not evaluate.
+fn finite_difference_errors(problem: &mut MpcProblem, z: &[f64]) -> Option<Vec<(f64, String)>> {
     use crate::solver::{EvalLevel, NlpEval};
     let dims = problem.dims();
     let n = dims.variables;
     let mut base = NlpEval::new(dims);
-    if problem
+    problem
         .evaluate(z, EvalLevel::ValuesAndDerivatives, &mut base)
-        .is_err()
-    {
-        eprintln!("fd check: evaluation failed");
-        return;
-    }
+        .ok()?;
     let (mut plus, mut minus) = (NlpEval::new(dims), NlpEval::new(dims));
     let mut worst: Vec<(f64, String)> = Vec::new();
     for j in 0..n {
@@ -802,10 +887,8 @@ fn fd_check(problem: &mut MpcProblem, z: &[f64]) {
         }
     }
     worst.sort_by(|a, b| b.0.total_cmp(&a.0));
-    for (e, text) in worst.iter().take(6) {
-        eprintln!("  fd check {e:.2e}: {text}");
-    }
     let _ = problem.evaluate(z, EvalLevel::ValuesAndDerivatives, &mut base);
+    Some(worst)
 }
 
 fn status_name(status: &SqpStatus) -> String {

@@ -76,6 +76,8 @@ pub struct PeriodSetup {
     pub stance_heel_x: f64,
     /// Guess of the rolling foot's heel-off time (s), used when it is flat.
     pub heel_off_guess: f64,
+    /// The period's nominal duration (s): 10 % (DS) or 40 % (SS) of the cycle 2L/v.
+    pub nominal_duration: f64,
     /// Hip, knee and ankle angles (model, rad) of the moving leg (DS: the lag leg; SS: the
     /// swing leg) at the period's event in normal gait: the end-posture target.
     pub end_posture: [f64; 3],
@@ -984,6 +986,25 @@ impl<'a> MpcProblem<'a> {
                     &mut gradient,
                     &mut hessian,
                 );
+                if weights.single_support.duration > 0.0 {
+                    // (T − t_start − nominal)²: the single-support duration the step-length and
+                    // speed targets imply (40 % of 2L/v).
+                    let r = Row {
+                        value: end_time - setup.start_time - setup.nominal_duration,
+                        gradient: if derivatives {
+                            self.dtime(last).to_vec()
+                        } else {
+                            Vec::new()
+                        },
+                    };
+                    least_squares(
+                        weights.single_support.duration,
+                        &r,
+                        &mut objective,
+                        &mut gradient,
+                        &mut hessian,
+                    );
+                }
                 if weights.single_support.forward_velocity > 0.0 {
                     let x = &self.rollout.states[last];
                     let r = Row {

@@ -3,8 +3,9 @@
 //! `parameters.json` (the model parameters), and — drawn from those files by the report
 //! module — `plots/`, `motion.mot` and `report.html`.
 //!
-//! Everything except the timing fields of `summary.json` (`wall_time_s` and the per-period
-//! solver times) is a function of the inputs alone: the same inputs give the same bytes.
+//! Everything except the timing fields (in `summary.json`: `wall_time_s`, `real_time_factor`,
+//! `timing` and the per-period solver times; in `mpc_steps.csv`: the last three columns) is a
+//! function of the inputs alone: the same inputs give the same bytes.
 
 use super::{Outcome, Prepared};
 use crate::actuation::JOINT_NAMES;

@@ -1,0 +1,150 @@
+//! End-to-end: the default configuration walks Subject 2 through a full gait cycle in closed
+//! loop on the compliant plant, and the pieces the cycle is built from behave.
+
+use gaitmpc::cycle::{self, DOUBLE_SUPPORT_FRACTION};
+use gaitmpc::evaluation::EventKind;
+use gaitmpc::mpc::{MpcConfig, PeriodEnd, PeriodKind};
+use gaitmpc::run::{self, Inputs, RunStatus};
+use gaitmpc::subject::{AngleSource, Side, normative};
+
+fn prepared(subject: &str, config: MpcConfig) -> run::Prepared {
+    let subject = gaitmpc::subject::builtin_subject(subject).expect("builtin subject");
+    let condition = gaitmpc::subject::builtin_condition("normal").expect("normal condition");
+    let mut inputs = Inputs::new(subject, condition, config, 1);
+    inputs.record_interval_s = 0.002;
+    run::prepare(inputs).expect("inputs resolve")
+}
+
+/// Subject 2, default configuration, one cycle: DS1 ends at right toe-off with the pelvis
+/// velocity within 5 % of the target; SS1 ends at right heel strike with the stride length within
+/// 5 %; the four events come in order; the state is continuous between periods; stance and
+/// double support in the normal ranges.
+#[test]
+fn subject2_walks_a_full_cycle() {
+    let prepared = prepared("subject2", MpcConfig::default_preset());
+    let outcome = run::execute(&prepared, &mut |_, _| {});
+    assert_eq!(outcome.status, RunStatus::Ok, "{:?}", outcome.failure);
+    let order: Vec<(EventKind, Side)> = outcome.events.iter().map(|e| (e.kind, e.side)).collect();
+    assert_eq!(
+        order,
+        vec![
+            (EventKind::ToeOff, Side::Right),
+            (EventKind::HeelStrike, Side::Right),
+            (EventKind::ToeOff, Side::Left),
+            (EventKind::HeelStrike, Side::Left)
+        ]
+    );
+    assert!(
+        outcome.result.max_state_jump <= 1e-9,
+        "state jump {}",
+        outcome.result.max_state_jump
+    );
+    // DS1: pelvis forward velocity at toe-off.
+    let ds1 = &outcome.result.periods[0];
+    assert_eq!(ds1.kind, PeriodKind::DoubleSupport);
+    let vx = ds1.end_state[9];
+    let target = prepared.targets.speed_mps;
+    assert!(
+        (vx - target).abs() <= 0.05 * target,
+        "pelvis velocity at TO {vx} vs {target}"
+    );
+    let m = &outcome.strides[0];
+    let step = prepared.targets.step_length_m;
+    // The stride (both steps) within 5 %. Each step on its own is not yet within 5 %: the
+    // default gives left 0.712 m, right 0.651 m (−8 %) against 0.710 m (docs/mpc.md).
+    let stride = m.step_length_left_m + m.step_length_right_m;
+    assert!(
+        (stride - 2.0 * step).abs() <= 0.05 * 2.0 * step,
+        "stride {stride} vs {}",
+        2.0 * step
+    );
+    for (side, value) in [("right", m.stance_pct_right), ("left", m.stance_pct_left)] {
+        assert!((55.0..=65.0).contains(&value), "{side} stance {value} %");
+    }
+    assert!(
+        (15.0..=30.0).contains(&m.double_support_pct),
+        "double support {}",
+        m.double_support_pct
+    );
+    let cycle = prepared.targets.cycle_time_s();
+    assert!(
+        (m.cycle_time_s - cycle).abs() <= 0.10 * cycle,
+        "cycle {} vs {cycle}",
+        m.cycle_time_s
+    );
+    // The run folder's angle curves exist and span the cycle.
+    let cycles = outcome.cycles.as_ref().expect("joint-angle cycles");
+    assert_eq!(cycles.percent_gc.len(), 101);
+}
+
+/// The thesis's configuration is runnable: its first double support reaches toe-off.
+#[test]
+fn faithful_configuration_reaches_toe_off() {
+    let mut prepared = prepared("subject2", MpcConfig::faithful_preset());
+    prepared.inputs.strides = 1;
+    let settings = cycle::CycleSettings {
+        strides: 1,
+        record_interval_s: 0.01,
+        first_period: 0,
+        periods: Some(1),
+    };
+    let result = cycle::simulate(
+        &prepared.plant,
+        &prepared.inputs.config,
+        &prepared.targets,
+        prepared.initial.clone(),
+        &settings,
+        &mut |_, _| {},
+    );
+    assert!(
+        matches!(result.periods[0].end, PeriodEnd::Event { .. }),
+        "{:?}",
+        result.periods[0].end
+    );
+}
+
+/// The toe-off states of the initial-condition study satisfy their contact conditions.
+#[test]
+fn toe_off_states_put_the_feet_where_asked() {
+    let p = prepared("subject4", MpcConfig::default_preset());
+    let bands = normative::angle_bands(AngleSource::Winter);
+    let (step, speed) = gaitmpc::study::TABLE_4_1_STEP_SPEED;
+    let mut built = 0;
+    for pelvis in gaitmpc::study::TABLE_4_1 {
+        let Some(state) = cycle::toe_off_state(
+            &p.plant,
+            bands,
+            &p.clinical,
+            step,
+            pelvis,
+            speed,
+            p.targets.cycle_time_s(),
+        ) else {
+            continue;
+        };
+        built += 1;
+        let points = p.plant.contact_positions(&state.q);
+        assert!(
+            points[2][0].abs() < 1e-9 && points[2][1].abs() < 1e-9,
+            "left heel {:?}",
+            points[2]
+        );
+        assert!(points[3][1].abs() < 1e-9, "left toe {:?}", points[3]);
+        assert!(points[1][1].abs() < 1e-9, "right toe {:?}", points[1]);
+        assert!((state.q[0] - pelvis[0]).abs() < 1e-12 && (state.q[1] - pelvis[1]).abs() < 1e-12);
+        assert!((state.qd[0] - speed).abs() < 1e-9);
+    }
+    assert!(built >= 15, "only {built} of 20 poses reachable");
+}
+
+/// The walk ratio gives the step length from the speed and back.
+#[test]
+fn walk_ratio_relation_round_trips() {
+    for speed in [0.8, 1.0, 1.25, 1.6] {
+        let step = run::step_length_from_speed(speed);
+        assert!((run::speed_from_step_length(step) - speed).abs() < 1e-12);
+        assert!((0.5..0.85).contains(&step), "step {step} at {speed} m/s");
+    }
+    // DS takes 10 % of the cycle, so SS takes 40 %.
+    assert!((DOUBLE_SUPPORT_FRACTION - 0.10).abs() < 1e-12);
+}
