@@ -378,6 +378,13 @@ pub fn simulate(
         let base = base_torques(kind, lead, &roles, state.t, nominal, mass);
         let mut controller =
             PeriodController::new(plant, setup, config, base, state.t + nominal, &state);
+        controller.set_seed(
+            periods
+                .iter()
+                .rev()
+                .find(|p: &&PeriodResult| p.kind == kind)
+                .and_then(|p| p.first_plan.clone()),
+        );
         let result = controller.run(&mut state, &mut recorder);
         let ok = matches!(result.end, PeriodEnd::Event { .. });
         periods.push(result);

@@ -297,6 +297,7 @@ fn small_run() -> (run::Prepared, run::Outcome) {
             contact_events: contact_events.clone(),
             start_state: x(&samples[0]),
             end_state: x(&samples[mid]),
+            first_plan: None,
         },
         PeriodResult {
             kind: PeriodKind::SingleSupport,
@@ -310,6 +311,7 @@ fn small_run() -> (run::Prepared, run::Outcome) {
             contact_events: Vec::new(),
             start_state: x(&samples[mid]),
             end_state: x(samples.last().unwrap()),
+            first_plan: None,
         },
     ];
     let result = CycleResult {

@@ -94,6 +94,25 @@ pub struct MpcSettings {
     /// violation replaces it (else only feasible plans, violation ≤ 1e-3, are applied).
     #[serde(default)]
     pub apply_improving_plans: bool,
+    /// SQP iteration cap of a recovery solve: when a step's solve gives no plan that may be
+    /// applied, it is solved again from other starting points (the plan the plant is
+    /// running, when the step started from an unapplied result; the first plan of the
+    /// previous period of the same kind, which the symmetry of gait makes a good guess),
+    /// each with this cap. 0: no recovery (the thesis's loop).
+    #[serde(default = "recovery_iterations")]
+    pub recovery_iterations: usize,
+    /// At most this many recovery solves per period (they cost wall time only when the loop
+    /// is in trouble).
+    #[serde(default = "recovery_solves")]
+    pub recovery_solves: usize,
+}
+
+fn recovery_iterations() -> usize {
+    40
+}
+
+fn recovery_solves() -> usize {
+    6
 }
 
 fn toe_height_at_heel_strike() -> f64 {
@@ -272,6 +291,8 @@ impl MpcConfig {
                 step_iterations: 8,
                 step_wall_time_s: 30.0,
                 apply_improving_plans: false,
+                recovery_iterations: 40,
+                recovery_solves: 6,
                 single_support_switches: false,
                 double_support_switches: true,
             },
@@ -333,6 +354,8 @@ impl MpcConfig {
         c.mpc.laguerre_scaling = 0.8;
         c.mpc.base_torques = true;
         c.mpc.double_support_joints = DoubleSupportJoints::Thesis;
+        c.mpc.recovery_iterations = 0;
+        c.mpc.recovery_solves = 0;
         c.costs.single_support.effort = 0.0;
         c.costs.single_support.forward_velocity = 0.0;
         c.costs.single_support.end_posture = 0.0;
@@ -440,6 +463,10 @@ impl MpcConfig {
                 self.costs.single_support.end_posture,
             ),
             (
+                "costs.single_support.duration",
+                self.costs.single_support.duration,
+            ),
+            (
                 "costs.double_support.end_posture",
                 self.costs.double_support.end_posture,
             ),
@@ -509,6 +536,22 @@ impl MpcConfig {
             m.step_iterations as f64,
             1.0,
             1000.0,
+            "",
+        )?;
+        check_range(
+            ctx,
+            "mpc.recovery_iterations",
+            m.recovery_iterations as f64,
+            0.0,
+            1000.0,
+            "",
+        )?;
+        check_range(
+            ctx,
+            "mpc.recovery_solves",
+            m.recovery_solves as f64,
+            0.0,
+            100.0,
             "",
         )?;
         check_range(

@@ -128,6 +128,11 @@ pub struct PeriodResult {
     pub start_state: [f64; 2 * NQ],
     /// The plant state (q, q̇) the period ended at (at its event, when it had one).
     pub end_state: [f64; 2 * NQ],
+    /// The period's first applied plan: basis coefficients and planned duration (s). The
+    /// basis is fixed relative to the period's start, so the next period of the same kind
+    /// (legs mirrored) can start a recovery from it.
+    #[serde(skip)]
+    pub first_plan: Option<(Vec<f64>, f64)>,
 }
 
 impl PeriodResult {
@@ -204,6 +209,13 @@ pub struct PeriodController<'a> {
     /// Whether the next solve records its plan's diagnostics (open-loop studies).
     diagnose: bool,
     diagnostics: Option<PlanDiagnostics>,
+    /// The first plan of the previous period of the same kind (coefficients, planned
+    /// duration in s): a recovery starting point.
+    seed: Option<(Vec<f64>, f64)>,
+    /// This period's first applied plan (coefficients, planned duration in s).
+    first_plan: Option<(Vec<f64>, f64)>,
+    /// Recovery solves still allowed in this period.
+    recovery_solves_left: usize,
 }
 
 /// Largest constraint violation of an unconverged result that is still applied (scaled rows:
@@ -310,6 +322,9 @@ impl<'a> PeriodController<'a> {
             solver_state: None,
             diagnose: false,
             diagnostics: None,
+            seed: None,
+            first_plan: None,
+            recovery_solves_left: config.mpc.recovery_solves,
         }
     }
 
@@ -450,7 +465,13 @@ impl<'a> PeriodController<'a> {
             contact_events,
             start_state,
             end_state,
+            first_plan: self.first_plan.clone(),
         }
+    }
+
+    /// A recovery starting point: the first plan of the previous period of the same kind.
+    pub fn set_seed(&mut self, plan: Option<(Vec<f64>, f64)>) {
+        self.seed = plan;
     }
 
     /// Diagnostic (not MPC): one solve from `state` with the first step's iteration budget,
@@ -635,192 +656,281 @@ impl<'a> PeriodController<'a> {
         } else {
             config.mpc.step_iterations
         };
-        let mut settings = sqp_settings(config, iterations);
-        if first {
-            settings.max_wall_time =
-                Some(Duration::from_secs_f64(config.mpc.step_wall_time_s * 4.0));
-        } else if let Some((radius, penalty)) = self.solver_state {
-            // The previous step's trust region and penalty suit the next, nearby problem:
-            // restarting from the defaults costs a few rejected steps every time.
-            settings.trust_radius_initial =
-                (2.0 * radius).clamp(1e-3, settings.trust_radius_initial);
-            settings.penalty_initial =
-                penalty.clamp(settings.penalty_initial, settings.penalty_max);
-        }
-        self.solver
-            .set_settings(settings)
-            .expect("valid SQP settings");
         let mut setup = self.setup.clone();
         setup.heel_off_guess = self.heel_off_time.unwrap_or(setup.heel_off_guess);
-        let mut law = self.law.clone();
-        if config.mpc.basis == BasisKind::Bspline
-            && let Some((coefficients, end_time)) = self.continuation.take()
+        // Starting points: the primary (an unapplied result carried over, else the running
+        // plan), then the recovery candidates, tried only while no plan may be applied.
+        let mut candidates: Vec<(Plan, &'static str)> = Vec::new();
+        let mut primary = self.law.plan.clone();
+        let continued = config.mpc.basis == BasisKind::Bspline && self.continuation.is_some();
+        if let Some((coefficients, end_time)) = self.continuation.take()
+            && config.mpc.basis == BasisKind::Bspline
         {
-            law.plan.coefficients = coefficients;
-            law.plan.end_time = end_time;
+            primary.coefficients = coefficients;
+            primary.end_time = end_time;
         }
-        let mut problem =
-            MpcProblem::new(&setup, config, &self.internal, &law, t0, x0, active.clone());
-        let steps = problem.rollout_nodes();
-        let z0 = problem.initial_point();
-        if std::env::var_os("GAITMPC_DEBUG_FD").is_some() {
-            fd_check(&mut problem, &z0);
-        }
-        let result = self.solver.solve(&mut problem, &z0);
-        let s = &result.stats;
-        if s.trust_radius.is_finite() && s.penalty.is_finite() && s.trust_radius > 0.0 {
-            self.solver_state = Some((s.trust_radius, s.penalty));
-        }
-        if std::env::var_os("GAITMPC_DEBUG_SQP").is_some() {
-            eprintln!(
-                "step t={t0:.3} {:?} dims {:?} topology {:?}",
-                s.status,
-                problem.dims(),
-                problem.topology()
-            );
-            eprintln!(
-                "  violations at the warm start: {:?}",
-                problem.violations(&z0, 5)
-            );
-            eprintln!(
-                "  violations at the result: {:?}",
-                problem.violations(&result.x, 5)
-            );
-            for h in &result.history {
-                eprintln!(
-                    "  it {:2} f {:.5e} viol {:.2e} kkt {:.2e} radius {:.2e} step {:.2e} pred {:.2e} act {:.2e} ratio {:.2} acc {} soc {} qp {} qpit {} {:?}",
-                    h.iteration,
-                    h.objective,
-                    h.constraint_violation,
-                    h.kkt_residual,
-                    h.trust_radius,
-                    h.step_norm,
-                    h.predicted_decrease,
-                    h.actual_decrease,
-                    h.ratio,
-                    h.accepted,
-                    h.second_order_correction,
-                    h.qp_solves,
-                    h.qp_iterations,
-                    h.qp_status
-                );
+        candidates.push((primary, "primary"));
+        if config.mpc.recovery_iterations > 0 && config.mpc.basis == BasisKind::Bspline {
+            if continued {
+                candidates.push((self.law.plan.clone(), "running plan"));
             }
-        }
-        if std::env::var_os("GAITMPC_DEBUG_LINE").is_some() {
-            let dims = problem.dims();
-            let mut e = crate::solver::NlpEval::new(dims);
-            let mut seed = 12345u64;
-            let direction: Vec<f64> = (0..dims.variables)
-                .map(|_| {
-                    seed = seed
-                        .wrapping_mul(6364136223846793005)
-                        .wrapping_add(1442695040888963407);
-                    ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
-                        * if dims.variables > 0 { 20.0 } else { 0.0 }
-                })
-                .collect();
+            // Zero control is not a candidate: with a free end time its easiest feasible plan
+            // is a foot put down at once, and in a 5-stride test over six cases it gave fewer
+            // strides (9) than no recovery (10); without it, 14 (docs/mpc.md).
+            if let Some((coefficients, duration)) = &self.seed
+                && coefficients.len() == self.law.plan.coefficients.len()
             {
-                let mut full = crate::solver::NlpEval::new(dims);
-                let _ = problem.evaluate(
-                    &result.x,
-                    crate::solver::EvalLevel::ValuesAndDerivatives,
-                    &mut full,
-                );
-                let _ = problem.evaluate(&result.x, crate::solver::EvalLevel::Values, &mut e);
-                let dc = e
-                    .c_eq
-                    .iter()
-                    .zip(&full.c_eq)
-                    .chain(e.c_ineq.iter().zip(&full.c_ineq))
-                    .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
-                eprintln!(
-                    "  values vs derivatives at x: df {:.3e} dc {:.3e}",
-                    e.objective - full.objective,
-                    dc
-                );
-            }
-            for exponent in [-9, -8, -7, -6, -5, -4, -3] {
-                let step = 10f64.powi(exponent);
-                let z: Vec<f64> = result
-                    .x
-                    .iter()
-                    .zip(&direction)
-                    .map(|(a, d)| a + step * d)
-                    .collect();
-                let ok = problem
-                    .evaluate(&z, crate::solver::EvalLevel::Values, &mut e)
-                    .is_ok();
-                let worst = e
-                    .c_eq
-                    .iter()
-                    .map(|v| v.abs())
-                    .chain(e.c_ineq.iter().copied())
-                    .enumerate()
-                    .fold((0, f64::MIN), |m, (i, v)| if v > m.1 { (i, v) } else { m });
-                eprintln!(
-                    "  line 1e{exponent}: ok {ok} f {:.9e} worst row {} = {:.9e}",
-                    e.objective, worst.0, worst.1
-                );
+                let mut seeded = self.law.plan.clone();
+                seeded.coefficients.clone_from(coefficients);
+                seeded.end_time = (self.setup.start_time + duration).max(min_end);
+                candidates.push((seeded, "previous period"));
             }
         }
-        let warm_violation = result
-            .history
-            .first()
-            .map(|h| h.constraint_violation)
-            .unwrap_or(f64::INFINITY);
-        let improves =
-            config.mpc.apply_improving_plans && s.constraint_violation < 0.5 * warm_violation;
-        let usable = (s.constraint_violation <= USABLE_VIOLATION || improves)
-            && s.objective.is_finite()
-            && !result.x.is_empty();
-        let applied = s.status.is_success() || usable;
-        let nc = self.internal.constraint_count();
-        let predicted_forces = problem
-            .rollout
-            .lambdas
-            .first()
-            .map(|l| l[..nc].to_vec())
-            .unwrap_or_default();
-        let plant_forces = {
-            let command = LawCommand { law: &self.law };
-            self.plant
-                .acceleration(t0, &state.q, &state.qd, &state.contacts, &command)
-                .2
-        };
-        if applied {
-            let (coefficients, heel_off, end_time) = problem.decode(&result.x);
-            self.law.plan.coefficients = coefficients;
-            self.law.plan.end_time = end_time;
-            if matches!(problem.switch(), Some(problem::Switch::HeelOff(_))) && heel_off.is_some() {
-                self.heel_off_time = heel_off;
+        let mut totals = (0usize, 0usize, 0.0f64, 0.0f64);
+        let attempts = candidates.len();
+        for (attempt, (plan, origin)) in candidates.into_iter().enumerate() {
+            let recovery = attempt > 0;
+            if recovery {
+                if self.recovery_solves_left == 0 {
+                    break;
+                }
+                self.recovery_solves_left -= 1;
             }
-        } else if !result.x.is_empty() && s.objective.is_finite() {
-            let (coefficients, _, end_time) = problem.decode(&result.x);
-            self.continuation = Some((coefficients, end_time));
+            let mut settings = sqp_settings(
+                config,
+                if recovery {
+                    config.mpc.recovery_iterations
+                } else {
+                    iterations
+                },
+            );
+            if first || recovery {
+                settings.max_wall_time =
+                    Some(Duration::from_secs_f64(config.mpc.step_wall_time_s * 4.0));
+            } else if let Some((radius, penalty)) = self.solver_state {
+                // The previous step's trust region and penalty suit the next, nearby problem:
+                // restarting from the defaults costs a few rejected steps every time.
+                settings.trust_radius_initial =
+                    (2.0 * radius).clamp(1e-3, settings.trust_radius_initial);
+                settings.penalty_initial =
+                    penalty.clamp(settings.penalty_initial, settings.penalty_max);
+            }
+            self.solver
+                .set_settings(settings)
+                .expect("valid SQP settings");
+            let law = ControlLaw {
+                roles: self.law.roles.clone(),
+                base: self.law.base.clone(),
+                plan,
+            };
+            let mut problem =
+                MpcProblem::new(&setup, config, &self.internal, &law, t0, x0, active.clone());
+            let steps = problem.rollout_nodes();
+            let z0 = problem.initial_point();
+            if std::env::var_os("GAITMPC_DEBUG_FD").is_some() {
+                fd_check(&mut problem, &z0);
+            }
+            let result = self.solver.solve(&mut problem, &z0);
+            let s = &result.stats;
+            totals.0 += s.iterations;
+            totals.1 += s.qp_iterations;
+            totals.2 += s.qp_time.as_secs_f64();
+            totals.3 += s.eval_time.as_secs_f64();
+            if s.trust_radius.is_finite() && s.penalty.is_finite() && s.trust_radius > 0.0 {
+                self.solver_state = Some((s.trust_radius, s.penalty));
+            }
+            if std::env::var_os("GAITMPC_DEBUG_SQP").is_some() {
+                debug_sqp(&mut problem, &z0, &result, t0, origin);
+            }
+            if std::env::var_os("GAITMPC_DEBUG_LINE").is_some() {
+                debug_line(&mut problem, &result);
+            }
+            let warm_violation = result
+                .history
+                .first()
+                .map(|h| h.constraint_violation)
+                .unwrap_or(f64::INFINITY);
+            let improves =
+                config.mpc.apply_improving_plans && s.constraint_violation < 0.5 * warm_violation;
+            let usable = (s.constraint_violation <= USABLE_VIOLATION || improves)
+                && s.objective.is_finite()
+                && !result.x.is_empty();
+            let applied = s.status.is_success() || usable;
+            let last = attempt + 1 == attempts || self.recovery_solves_left == 0;
+            if !(applied || last) {
+                if attempt == 0 && !result.x.is_empty() && s.objective.is_finite() {
+                    // Remembered in case no candidate succeeds.
+                    let (coefficients, _, end_time) = problem.decode(&result.x);
+                    self.continuation = Some((coefficients, end_time));
+                }
+                continue;
+            }
+            let nc = self.internal.constraint_count();
+            let predicted_forces = problem
+                .rollout
+                .lambdas
+                .first()
+                .map(|l| l[..nc].to_vec())
+                .unwrap_or_default();
+            let plant_forces = {
+                let command = LawCommand { law: &self.law };
+                self.plant
+                    .acceleration(t0, &state.q, &state.qd, &state.contacts, &command)
+                    .2
+            };
+            if applied {
+                let (coefficients, heel_off, end_time) = problem.decode(&result.x);
+                self.law.plan.coefficients = coefficients;
+                self.law.plan.end_time = end_time;
+                if matches!(problem.switch(), Some(problem::Switch::HeelOff(_)))
+                    && heel_off.is_some()
+                {
+                    self.heel_off_time = heel_off;
+                }
+                self.continuation = None;
+                if self.first_plan.is_none() {
+                    self.first_plan = Some((
+                        self.law.plan.coefficients.clone(),
+                        end_time - self.setup.start_time,
+                    ));
+                }
+            } else if attempt == 0 && !result.x.is_empty() && s.objective.is_finite() {
+                let (coefficients, _, end_time) = problem.decode(&result.x);
+                self.continuation = Some((coefficients, end_time));
+            }
+            if self.diagnose && !result.x.is_empty() {
+                // On the solve's own grid and segments, at its result.
+                self.diagnostics = problem.diagnostics(&result.x).ok();
+            }
+            let status = if recovery {
+                format!("{} (recovery from {origin})", status_name(&s.status))
+            } else {
+                status_name(&s.status)
+            };
+            return StepStats {
+                t: t0,
+                horizon_steps: steps,
+                variables: z0.len(),
+                sqp_iterations: totals.0,
+                qp_iterations: totals.1,
+                qp_time_s: totals.2,
+                evaluation_time_s: totals.3,
+                wall_time_s: started.elapsed().as_secs_f64(),
+                constraint_violation: s.constraint_violation,
+                kkt_residual: s.kkt_residual,
+                objective: s.objective,
+                status,
+                applied,
+                held: false,
+                planned_end_s: self.law.plan.end_time,
+                predicted_forces,
+                plant_forces,
+            };
         }
-        if self.diagnose && !result.x.is_empty() {
-            // On the solve's own grid and segments, at its result.
-            self.diagnostics = problem.diagnostics(&result.x).ok();
-        }
-        StepStats {
-            t: t0,
-            horizon_steps: steps,
-            variables: z0.len(),
-            sqp_iterations: s.iterations,
-            qp_iterations: s.qp_iterations,
-            qp_time_s: s.qp_time.as_secs_f64(),
-            evaluation_time_s: s.eval_time.as_secs_f64(),
-            wall_time_s: started.elapsed().as_secs_f64(),
-            constraint_violation: s.constraint_violation,
-            kkt_residual: s.kkt_residual,
-            objective: s.objective,
-            status: status_name(&s.status),
-            applied,
-            held: false,
-            planned_end_s: self.law.plan.end_time,
-            predicted_forces,
-            plant_forces,
-        }
+        unreachable!("the last candidate always returns")
+    }
+}
+
+/// Debug trace of one solve (`GAITMPC_DEBUG_SQP`).
+fn debug_sqp(
+    problem: &mut MpcProblem,
+    z0: &[f64],
+    result: &crate::solver::SqpResult,
+    t0: f64,
+    origin: &str,
+) {
+    let s = &result.stats;
+    eprintln!(
+        "step t={t0:.3} from {origin}: {:?} dims {:?} topology {:?}",
+        s.status,
+        problem.dims(),
+        problem.topology()
+    );
+    eprintln!(
+        "  violations at the warm start: {:?}",
+        problem.violations(z0, 5)
+    );
+    eprintln!(
+        "  violations at the result: {:?}",
+        problem.violations(&result.x, 5)
+    );
+    for h in &result.history {
+        eprintln!(
+            "  it {:2} f {:.5e} viol {:.2e} kkt {:.2e} radius {:.2e} step {:.2e} pred {:.2e} act {:.2e} ratio {:.2} acc {} soc {} qp {} qpit {} {:?}",
+            h.iteration,
+            h.objective,
+            h.constraint_violation,
+            h.kkt_residual,
+            h.trust_radius,
+            h.step_norm,
+            h.predicted_decrease,
+            h.actual_decrease,
+            h.ratio,
+            h.accepted,
+            h.second_order_correction,
+            h.qp_solves,
+            h.qp_iterations,
+            h.qp_status
+        );
+    }
+}
+
+/// Debug probe of smoothness along a random direction (`GAITMPC_DEBUG_LINE`).
+fn debug_line(problem: &mut MpcProblem, result: &crate::solver::SqpResult) {
+    let dims = problem.dims();
+    let mut e = crate::solver::NlpEval::new(dims);
+    let mut seed = 12345u64;
+    let direction: Vec<f64> = (0..dims.variables)
+        .map(|_| {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
+                * if dims.variables > 0 { 20.0 } else { 0.0 }
+        })
+        .collect();
+    {
+        let mut full = crate::solver::NlpEval::new(dims);
+        let _ = problem.evaluate(
+            &result.x,
+            crate::solver::EvalLevel::ValuesAndDerivatives,
+            &mut full,
+        );
+        let _ = problem.evaluate(&result.x, crate::solver::EvalLevel::Values, &mut e);
+        let dc = e
+            .c_eq
+            .iter()
+            .zip(&full.c_eq)
+            .chain(e.c_ineq.iter().zip(&full.c_ineq))
+            .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+        eprintln!(
+            "  values vs derivatives at x: df {:.3e} dc {:.3e}",
+            e.objective - full.objective,
+            dc
+        );
+    }
+    for exponent in [-9, -8, -7, -6, -5, -4, -3] {
+        let step = 10f64.powi(exponent);
+        let z: Vec<f64> = result
+            .x
+            .iter()
+            .zip(&direction)
+            .map(|(a, d)| a + step * d)
+            .collect();
+        let ok = problem
+            .evaluate(&z, crate::solver::EvalLevel::Values, &mut e)
+            .is_ok();
+        let worst = e
+            .c_eq
+            .iter()
+            .map(|v| v.abs())
+            .chain(e.c_ineq.iter().copied())
+            .enumerate()
+            .fold((0, f64::MIN), |m, (i, v)| if v > m.1 { (i, v) } else { m });
+        eprintln!(
+            "  line 1e{exponent}: ok {ok} f {:.9e} worst row {} = {:.9e}",
+            e.objective, worst.0, worst.1
+        );
     }
 }
 
