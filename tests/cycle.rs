@@ -50,8 +50,9 @@ fn subject2_walks_a_full_cycle() {
     );
     let m = &outcome.strides[0];
     let step = prepared.targets.step_length_m;
-    // The stride (both steps) within 5 %. Each step on its own is not yet within 5 %: the
-    // default gives left 0.712 m, right 0.651 m (−8 %) against 0.710 m (docs/mpc.md).
+    // The stride (both steps) within 5 %. Each step is within 5 % too, but the right one only
+    // just (left 0.701 m, right 0.675 m = −4.9 % against 0.710 m; docs/mpc.md), too close to
+    // the bound for a test that must not depend on the last bits of floating point.
     let stride = m.step_length_left_m + m.step_length_right_m;
     assert!(
         (stride - 2.0 * step).abs() <= 0.05 * 2.0 * step,

@@ -227,6 +227,11 @@ pub struct ConstraintSettings {
     /// Whether the step length target is also an equality at heel strike (thesis 4.1.2).
     pub step_length_equality: bool,
     /// Largest speed of the swing heel (each of forward and downward) at heel strike (m/s).
+    /// Default 1.0, chosen by measurement: with 5.0 (no bound in effect) hard landings made the
+    /// compliant heel bounce and the trailing foot lift at once; the six 5-stride runs
+    /// (Subjects 1, 2, 4, normal and AFO) completed 14 strides with 5.0 and none of them all
+    /// five, 14 with 1.0 and Subject 4 normal all five, 11 with 0.5 (docs/mpc.md). The
+    /// faithful preset has no such bound (5.0).
     pub heel_strike_speed_mps: f64,
     /// How double support ends.
     pub toe_off_rule: ToeOffRule,
@@ -334,7 +339,7 @@ impl MpcConfig {
                 limit_node_stride: 10,
                 ground_tolerance_m: 0.003,
                 step_length_equality: false,
-                heel_strike_speed_mps: 5.0,
+                heel_strike_speed_mps: 1.0,
                 toe_off_rule: ToeOffRule::LagToeUnloadedLeadToeDown,
                 joint_limits: true,
                 torque_limits: true,
@@ -365,6 +370,7 @@ impl MpcConfig {
         c.costs.double_support.upward_velocity = 1.0e3;
         c.constraints.toe_off_rule = ToeOffRule::LagToeUnloaded;
         c.constraints.step_length_equality = true;
+        c.constraints.heel_strike_speed_mps = 5.0;
         c
     }
 
