@@ -517,3 +517,21 @@ fn two_simulations_write_the_same_run_folder() {
     }
     std::fs::remove_dir_all(&tmp).unwrap();
 }
+
+/// A study's table is the same for any number of jobs: two initial-condition cases of each
+/// configuration, on one thread and on two.
+#[test]
+fn study_tables_do_not_depend_on_the_job_count() {
+    use gaitmpc::study::{self, StudyKind};
+    let all = study::cases(StudyKind::Ic, &gaitmpc::mpc::MpcConfig::default_preset())
+        .expect("the study's inputs resolve");
+    let cases: Vec<_> = ["default_trial01", "default_trial11", "faithful_trial01"]
+        .iter()
+        .filter_map(|name| all.iter().find(|c| c.name == *name).cloned())
+        .collect();
+    assert_eq!(cases.len(), 3);
+    let one = study::table_csv(&study::run_cases(&cases, 1, &|_, _| {}));
+    let two = study::table_csv(&study::run_cases(&cases, 2, &|_, _| {}));
+    assert_eq!(one, two);
+    assert_eq!(one.lines().count(), 4, "{one}");
+}

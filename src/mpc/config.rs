@@ -105,6 +105,11 @@ pub struct MpcSettings {
     /// is in trouble).
     #[serde(default = "recovery_solves")]
     pub recovery_solves: usize,
+    /// Initial guess of every basis coefficient at a period's first step (N·m); 0 by default.
+    /// The thesis's Fig. 4.7 scales its Laguerre initial guess by 1 and 100
+    /// (`gait study actuation`).
+    #[serde(default)]
+    pub initial_coefficient_nm: f64,
 }
 
 fn recovery_iterations() -> usize {
@@ -298,6 +303,7 @@ impl MpcConfig {
                 apply_improving_plans: false,
                 recovery_iterations: 40,
                 recovery_solves: 6,
+                initial_coefficient_nm: 0.0,
                 single_support_switches: false,
                 double_support_switches: true,
             },
@@ -559,6 +565,14 @@ impl MpcConfig {
             0.0,
             100.0,
             "",
+        )?;
+        check_range(
+            ctx,
+            "mpc.initial_coefficient_nm",
+            m.initial_coefficient_nm,
+            -1e4,
+            1e4,
+            "N·m",
         )?;
         check_range(
             ctx,

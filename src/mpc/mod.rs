@@ -272,7 +272,7 @@ impl<'a> PeriodController<'a> {
         };
         let plan = Plan {
             basis,
-            coefficients: vec![0.0; blocks * functions],
+            coefficients: vec![config.mpc.initial_coefficient_nm; blocks * functions],
             end_time: nominal_end,
         };
         let base = if config.mpc.base_torques {

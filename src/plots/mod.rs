@@ -22,6 +22,7 @@
 mod cycle;
 mod draw;
 mod forces;
+mod scatter;
 mod series;
 mod stick;
 
@@ -29,7 +30,8 @@ use std::path::{Path, PathBuf};
 
 pub use cycle::{joint_angles, joint_moments};
 pub use forces::ground_reaction_forces;
-pub use series::time_series;
+pub use scatter::scatter;
+pub use series::{line_plot, time_series};
 pub use stick::stick_figures;
 
 /// Why a plot could not be drawn or written.

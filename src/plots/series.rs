@@ -9,7 +9,7 @@ use super::draw::{self, DrawFailure, Figure};
 use super::{PlotError, write_both};
 
 /// Line colours in series order (Tableau 10), repeated when there are more series.
-const PALETTE: [RGBColor; 10] = [
+pub(super) const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -24,6 +24,7 @@ const PALETTE: [RGBColor; 10] = [
 
 struct SeriesFigure<'a> {
     title: &'a str,
+    x_desc: &'a str,
     y_desc: &'a str,
     t: &'a [f64],
     series: &'a [(&'a str, &'a [f64])],
@@ -52,7 +53,7 @@ impl Figure for SeriesFigure<'_> {
             .x_label_area_size(40)
             .y_label_area_size(64)
             .build_cartesian_2d(x_range.clone(), y_range)?;
-        draw::configure_mesh(&mut chart, "time (s)", self.y_desc)?;
+        draw::configure_mesh(&mut chart, self.x_desc, self.y_desc)?;
         for (k, (name, values)) in self.series.iter().enumerate() {
             let colour = PALETTE[k % PALETTE.len()];
             draw::draw_curve(
@@ -81,12 +82,25 @@ pub fn time_series(
     y_label: &str,
     title: &str,
 ) -> Result<Vec<PathBuf>, PlotError> {
+    line_plot(stem, t, series, "time (s)", y_label, title)
+}
+
+/// [`time_series`] against any abscissa `x`, labelled `x_label` (with its unit).
+pub fn line_plot(
+    stem: &Path,
+    x: &[f64],
+    series: &[(&str, &[f64])],
+    x_label: &str,
+    y_label: &str,
+    title: &str,
+) -> Result<Vec<PathBuf>, PlotError> {
     write_both(
         stem,
         &SeriesFigure {
             title,
+            x_desc: x_label,
             y_desc: y_label,
-            t,
+            t: x,
             series,
         },
     )

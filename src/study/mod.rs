@@ -21,6 +21,7 @@ use crate::cycle::{self, CycleSettings};
 use crate::evaluation::GaitEvent;
 use crate::mpc::{
     BasisKind, MpcConfig, PeriodController, PeriodEnd, PeriodKind, PlanDiagnostics, StepStats,
+    ToeOffRule,
 };
 use crate::plant::PlantState;
 use crate::run::{self, Inputs, Prepared};
@@ -60,6 +61,8 @@ impl StudyKind {
 pub struct Case {
     /// Short name (a table row).
     pub name: String,
+    /// The configuration preset the case runs (`default`, `faithful`).
+    pub config: String,
     /// What distinguishes it: (parameter, value) pairs.
     pub parameters: Vec<(String, String)>,
     /// Plant, targets, configuration.
@@ -94,6 +97,19 @@ pub struct SingleSupportOutcome {
 pub struct CaseOutcome {
     /// Name.
     pub name: String,
+    /// Configuration preset.
+    pub config: String,
+    /// Single support: `hs_at_target` (heel strike, step within 2 %, no earlier contact),
+    /// `premature_hs` (heel strike short of the target by more than 2 %), `hs_beyond_target`
+    /// (heel strike past it by more than 2 %), `trip` (the swing foot touched the ground before
+    /// its heel strike), `fall`, or `no_hs` (the period ended otherwise). Double support:
+    /// `toe_off` or the run status. Full cycles: the run status.
+    pub outcome: String,
+    /// Stride metrics of the first full cycle, when the case ran one.
+    pub metrics: Option<crate::evaluation::StrideMetrics>,
+    /// The targets the case ran with (from the subject's measured gait, or Table 4.1): cycle
+    /// time 2L/v (s) and step length L (m).
+    pub targets: (f64, f64),
     /// Parameters.
     pub parameters: Vec<(String, String)>,
     /// `ok`, `fell`, `solver_failed`, `incomplete`.
@@ -193,34 +209,44 @@ pub fn cases(kind: StudyKind, base: &MpcConfig) -> Result<Vec<Case>, InputError>
     match kind {
         StudyKind::Ic => {
             let (step, speed) = TABLE_4_1_STEP_SPEED;
-            let mut config = base.clone();
-            config.targets.step_length_m = Some(step);
-            config.targets.speed_mps = Some(speed);
-            let prepared = load("subject4", "normal", config)?;
-            let bands = normative::angle_bands(AngleSource::Winter);
-            for (k, pelvis) in TABLE_4_1.iter().enumerate() {
-                let Some(initial) = cycle::toe_off_state(
-                    &prepared.plant,
-                    bands,
-                    &prepared.clinical,
-                    step,
-                    *pelvis,
-                    speed,
-                    prepared.targets.cycle_time_s(),
-                ) else {
-                    continue;
-                };
-                out.push(Case {
-                    name: format!("trial{:02}", k + 1),
-                    parameters: vec![
-                        ("pelvis_x_m".into(), pelvis[0].to_string()),
-                        ("pelvis_y_m".into(), pelvis[1].to_string()),
-                    ],
-                    prepared: prepared.clone(),
-                    initial,
-                    settings: single_support_only(),
-                    open_loop: false,
-                });
+            let other = if base.configuration == "faithful" {
+                MpcConfig::default_preset()
+            } else {
+                MpcConfig::faithful_preset()
+            };
+            for preset in [base.clone(), other] {
+                let mut config = preset;
+                config.targets.step_length_m = Some(step);
+                config.targets.speed_mps = Some(speed);
+                let label = config.configuration.clone();
+                let prepared = load("subject4", "normal", config)?;
+                let bands = normative::angle_bands(AngleSource::Winter);
+                for (k, pelvis) in TABLE_4_1.iter().enumerate() {
+                    let Some(initial) = cycle::toe_off_state(
+                        &prepared.plant,
+                        bands,
+                        &prepared.clinical,
+                        step,
+                        *pelvis,
+                        speed,
+                        prepared.targets.cycle_time_s(),
+                    ) else {
+                        continue;
+                    };
+                    out.push(Case {
+                        name: format!("{label}_trial{:02}", k + 1),
+                        config: label.clone(),
+                        parameters: vec![
+                            ("trial".into(), (k + 1).to_string()),
+                            ("pelvis_x_m".into(), pelvis[0].to_string()),
+                            ("pelvis_y_m".into(), pelvis[1].to_string()),
+                        ],
+                        prepared: prepared.clone(),
+                        initial,
+                        settings: single_support_only(),
+                        open_loop: false,
+                    });
+                }
             }
         }
         StudyKind::Actuation => {
@@ -254,12 +280,37 @@ pub fn cases(kind: StudyKind, base: &MpcConfig) -> Result<Vec<Case>, InputError>
                 }
                 out.push(Case {
                     name: name.into(),
+                    config: p.inputs.config.configuration.clone(),
                     parameters: vec![
                         ("linear".into(), linear.to_string()),
                         ("limit".into(), limit.to_string()),
                         ("hard_stop".into(), hard_stop.to_string()),
                         ("base".into(), base_on.to_string()),
                         ("control".into(), control.to_string()),
+                        ("initial_guess_nm".into(), "0".into()),
+                    ],
+                    prepared: p,
+                    initial: initial.clone(),
+                    settings: single_support_only(),
+                    open_loop: false,
+                });
+            }
+            // Thesis Fig. 4.7: the thesis's Laguerre controller (faithful preset) with its
+            // coefficient initial guess scaled ×1 and ×100.
+            for scale in [1.0, 100.0] {
+                let mut p = prepared.clone();
+                p.inputs.config = MpcConfig::faithful_preset();
+                p.inputs.config.mpc.initial_coefficient_nm = scale;
+                out.push(Case {
+                    name: format!("laguerre_guess_x{scale}"),
+                    config: "faithful".into(),
+                    parameters: vec![
+                        ("linear".into(), "true".into()),
+                        ("limit".into(), "true".into()),
+                        ("hard_stop".into(), "true".into()),
+                        ("base".into(), "true".into()),
+                        ("control".into(), "true".into()),
+                        ("initial_guess_nm".into(), scale.to_string()),
                     ],
                     prepared: p,
                     initial: initial.clone(),
@@ -269,39 +320,58 @@ pub fn cases(kind: StudyKind, base: &MpcConfig) -> Result<Vec<Case>, InputError>
             }
         }
         StudyKind::Costs => {
-            for (name, forward, upward, work, effort) in [
+            // Thesis 4.2 (Figs. 4.8–4.10): DS1 with each target under both toe-off rules for
+            // Subjects 1, 2 and 4; then full cycles with each target (SS as configured).
+            let targets = [
                 ("sun_velocity", 1.0e3, 0.0, 0.0, 1e-6),
                 ("thesis_velocity", 1.0e3, 1.0e3, 0.0, 1e-6),
                 ("com_work", 0.0, 0.0, 1.0e-2, 1e-6),
                 ("dynamic_effort", 0.0, 0.0, 0.0, 1.0e-2),
-            ] {
-                let mut config = base.clone();
-                let c = &mut config.costs.double_support;
-                c.forward_velocity = forward;
-                c.upward_velocity = upward;
-                c.com_work = work;
-                c.effort = effort;
-                c.end_posture = 0.0;
-                let prepared = load("subject4", "normal", config)?;
-                let initial = prepared.initial.clone();
-                out.push(Case {
-                    name: name.into(),
-                    parameters: vec![
-                        ("forward_velocity".into(), forward.to_string()),
-                        ("upward_velocity".into(), upward.to_string()),
-                        ("com_work".into(), work.to_string()),
-                        ("effort".into(), effort.to_string()),
-                    ],
-                    prepared,
-                    initial,
-                    settings: CycleSettings {
-                        strides: 1,
-                        record_interval_s: 0.002,
-                        first_period: 0,
-                        periods: Some(1),
-                    },
-                    open_loop: false,
-                });
+            ];
+            let rules = [
+                (ToeOffRule::LagToeUnloaded, "lag_toe_unloaded"),
+                (ToeOffRule::LagToeUnloadedLeadToeDown, "lead_toe_down"),
+            ];
+            for subject in ["subject4", "subject2", "subject1"] {
+                for (periods, rule_list) in [("ds1", &rules[..]), ("cycle", &rules[1..])] {
+                    for &(rule, rule_name) in rule_list {
+                        for (name, forward, upward, work, effort) in targets {
+                            if periods == "cycle" && name == "thesis_velocity" {
+                                continue;
+                            }
+                            let mut config = base.clone();
+                            config.constraints.toe_off_rule = rule;
+                            let c = &mut config.costs.double_support;
+                            c.forward_velocity = forward;
+                            c.upward_velocity = upward;
+                            c.com_work = work;
+                            c.effort = effort;
+                            c.end_posture = 0.0;
+                            let label = config.configuration.clone();
+                            let prepared = load(subject, "normal", config)?;
+                            let initial = prepared.initial.clone();
+                            out.push(Case {
+                                name: format!("{subject}_{periods}_{rule_name}_{name}"),
+                                config: label,
+                                parameters: vec![
+                                    ("subject".into(), subject.into()),
+                                    ("periods".into(), periods.into()),
+                                    ("toe_off_rule".into(), rule_name.into()),
+                                    ("target".into(), name.into()),
+                                ],
+                                prepared,
+                                initial,
+                                settings: CycleSettings {
+                                    strides: 1,
+                                    record_interval_s: 0.002,
+                                    first_period: 0,
+                                    periods: (periods == "ds1").then_some(1),
+                                },
+                                open_loop: false,
+                            });
+                        }
+                    }
+                }
             }
         }
         StudyKind::Laguerre => {
@@ -325,6 +395,7 @@ pub fn cases(kind: StudyKind, base: &MpcConfig) -> Result<Vec<Case>, InputError>
                 prepared.inputs.config = config;
                 out.push(Case {
                     name: name.into(),
+                    config: prepared.inputs.config.configuration.clone(),
                     parameters: vec![
                         ("basis".into(), format!("{basis:?}").to_lowercase()),
                         ("functions".into(), functions.to_string()),
@@ -476,8 +547,38 @@ pub fn run_case(case: &Case) -> CaseOutcome {
                 .collect()
         })
         .unwrap_or_default();
+    let outcome_label = match (&single_support, first.map(|p| p.kind)) {
+        (Some(ss), _) => {
+            if outcome.status == run::RunStatus::Fell {
+                "fall"
+            } else if ss.early_contact {
+                "trip"
+            } else if !ss.heel_strike {
+                "no_hs"
+            } else if ss.success {
+                "hs_at_target"
+            } else if ss.step_error_pct < 0.0 {
+                "premature_hs"
+            } else {
+                "hs_beyond_target"
+            }
+        }
+        (None, Some(PeriodKind::DoubleSupport)) if case.settings.periods == Some(1) => {
+            if outcome.status == run::RunStatus::Ok {
+                "toe_off"
+            } else {
+                outcome.status.name()
+            }
+        }
+        _ => outcome.status.name(),
+    }
+    .to_string();
     CaseOutcome {
         name: case.name.clone(),
+        config: case.config.clone(),
+        outcome: outcome_label,
+        metrics: outcome.strides.first().cloned(),
+        targets: (p.targets.cycle_time_s(), p.targets.step_length_m),
         parameters: case.parameters.clone(),
         status: outcome.status.name().to_string(),
         failure: outcome.failure.clone(),
@@ -546,7 +647,7 @@ pub fn trajectory_difference(a: &CaseOutcome, b: &CaseOutcome) -> f64 {
 
 /// `study.csv`: one row per case (no timing: the same bytes for any number of jobs).
 pub fn table_csv(outcomes: &[CaseOutcome]) -> String {
-    let mut out = String::from("case");
+    let mut out = String::from("case,config");
     let parameter_names: Vec<String> = outcomes
         .first()
         .map(|o| o.parameters.iter().map(|(k, _)| k.clone()).collect())
@@ -554,10 +655,11 @@ pub fn table_csv(outcomes: &[CaseOutcome]) -> String {
     for name in &parameter_names {
         let _ = write!(out, ",{name}");
     }
-    out.push_str(",status,events,ss_heel_strike,ss_step_length_m,ss_step_error_pct,ss_early_contact,ss_success,end_pelvis_vx_mps,end_pelvis_vy_mps,mpc_steps,sqp_iterations,unapplied_solves");
+    out.push_str(",status,outcome,events,ss_heel_strike,ss_step_length_m,ss_step_error_pct,ss_early_contact,ss_success,end_pelvis_vx_mps,end_pelvis_vy_mps,mpc_steps,sqp_iterations,unapplied_solves");
+    out.push_str(",target_cycle_time_s,target_step_length_m,cycle_time_s,step_length_left_m,step_length_right_m,stance_pct_left,stance_pct_right,double_support_pct");
     out.push_str(",open_loop_status,open_loop_iterations,open_loop_step_length_m,open_loop_heel_height_m,sensitivity_sv_max,sensitivity_sv_min,open_loop_effort,open_loop_peak_torque_nm\n");
     for o in outcomes {
-        let _ = write!(out, "{}", o.name);
+        let _ = write!(out, "{},{}", o.name, o.config);
         for (_, v) in &o.parameters {
             let _ = write!(out, ",{v}");
         }
@@ -566,7 +668,7 @@ pub fn table_csv(outcomes: &[CaseOutcome]) -> String {
             .iter()
             .map(|e| format!("{} {} {:.4}", e.kind.label(), e.side.name(), e.time_s))
             .collect();
-        let _ = write!(out, ",{},{}", o.status, events.join("; "));
+        let _ = write!(out, ",{},{},{}", o.status, o.outcome, events.join("; "));
         match &o.single_support {
             Some(s) => {
                 let _ = write!(
@@ -586,6 +688,22 @@ pub fn table_csv(outcomes: &[CaseOutcome]) -> String {
             o.sqp_iterations,
             o.failures
         );
+        let _ = write!(out, ",{},{}", o.targets.0, o.targets.1);
+        match &o.metrics {
+            Some(m) => {
+                let _ = write!(
+                    out,
+                    ",{},{},{},{},{},{}",
+                    m.cycle_time_s,
+                    m.step_length_left_m,
+                    m.step_length_right_m,
+                    m.stance_pct_left,
+                    m.stance_pct_right,
+                    m.double_support_pct
+                );
+            }
+            None => out.push_str(",,,,,,"),
+        }
         match &o.open_loop {
             Some((stats, diagnostics)) => {
                 let _ = write!(out, ",{},{}", stats.status, stats.sqp_iterations);
@@ -618,8 +736,39 @@ pub fn table_csv(outcomes: &[CaseOutcome]) -> String {
     out
 }
 
+/// The region of feasible pelvis positions of the initial-condition study (thesis Fig. 4.3):
+/// on a grid of pelvis positions relative to the stance heel, whether inverse kinematics finds
+/// a Subject 4 toe-off pose (both feet where the study puts them, joints within their ranges)
+/// for the Table 4.1 step length. Rows (x m, y m, feasible).
+pub fn ic_region() -> Result<Vec<(f64, f64, bool)>, InputError> {
+    let (step, speed) = TABLE_4_1_STEP_SPEED;
+    let mut config = MpcConfig::default_preset();
+    config.targets.step_length_m = Some(step);
+    config.targets.speed_mps = Some(speed);
+    let prepared = load("subject4", "normal", config)?;
+    let bands = normative::angle_bands(AngleSource::Winter);
+    let mut out = Vec::new();
+    for i in 0..=36 {
+        for k in 0..=28 {
+            let pelvis = [-0.7 + 0.025 * i as f64, 0.80 + 0.0125 * k as f64];
+            let feasible = cycle::toe_off_state(
+                &prepared.plant,
+                bands,
+                &prepared.clinical,
+                step,
+                pelvis,
+                speed,
+                prepared.targets.cycle_time_s(),
+            )
+            .is_some();
+            out.push((pelvis[0], pelvis[1], feasible));
+        }
+    }
+    Ok(out)
+}
+
 /// Writes `study.csv`, `study.json` (the outcomes with timing, and the pairwise trajectory
-/// differences) and `summary.txt` into `dir`.
+/// differences), `summary.md` and `plots/` into `dir`; returns the plain-text summary.
 pub fn write(dir: &Path, kind: StudyKind, outcomes: &[CaseOutcome]) -> std::io::Result<String> {
     std::fs::create_dir_all(dir)?;
     std::fs::write(dir.join("study.csv"), table_csv(outcomes))?;
@@ -641,9 +790,240 @@ pub fn write(dir: &Path, kind: StudyKind, outcomes: &[CaseOutcome]) -> std::io::
         dir.join("study.json"),
         serde_json::to_string_pretty(&json).expect("serialisable") + "\n",
     )?;
+    let plots = write_plots(dir, kind, outcomes)?;
     let summary = summary_text(kind, outcomes, &differences);
-    std::fs::write(dir.join("summary.txt"), &summary)?;
+    std::fs::write(
+        dir.join("summary.md"),
+        summary_markdown(kind, outcomes, &plots, &summary),
+    )?;
     Ok(summary)
+}
+
+/// The study's pictures (PNG and SVG): for `ic` the feasible region with the trials marked by
+/// outcome; for the others the right leg's hip, knee and ankle angles over the first period of
+/// up to ten cases (for `costs`, the first subject's double supports). Returns the PNG names.
+fn write_plots(
+    dir: &Path,
+    kind: StudyKind,
+    outcomes: &[CaseOutcome],
+) -> std::io::Result<Vec<String>> {
+    let plots = dir.join("plots");
+    std::fs::create_dir_all(&plots)?;
+    let failed = |e: crate::plots::PlotError| std::io::Error::other(e.to_string());
+    let mut written = Vec::new();
+    if kind == StudyKind::Ic {
+        let region = ic_region().map_err(|e| std::io::Error::other(e.to_string()))?;
+        let feasible: Vec<(f64, f64)> = region.iter().filter(|r| r.2).map(|r| (r.0, r.1)).collect();
+        let mut labels: Vec<String> = Vec::new();
+        let mut groups: Vec<Vec<(f64, f64)>> = Vec::new();
+        for o in outcomes {
+            let label = format!("{}: {}", o.config, o.outcome);
+            let x = o.parameters.iter().find(|(k, _)| k == "pelvis_x_m");
+            let y = o.parameters.iter().find(|(k, _)| k == "pelvis_y_m");
+            let (Some((_, x)), Some((_, y))) = (x, y) else {
+                continue;
+            };
+            let (Ok(x), Ok(y)) = (x.parse::<f64>(), y.parse::<f64>()) else {
+                continue;
+            };
+            // Faithful markers are drawn slightly lower so that both configurations show.
+            let y = if o.config == "faithful" { y - 0.004 } else { y };
+            match labels.iter().position(|l| *l == label) {
+                Some(i) => groups[i].push((x, y)),
+                None => {
+                    labels.push(label);
+                    groups.push(vec![(x, y)]);
+                }
+            }
+        }
+        let mut all: Vec<(&str, &[(f64, f64)])> =
+            vec![("feasible by inverse kinematics", feasible.as_slice())];
+        for (label, group) in labels.iter().zip(&groups) {
+            all.push((label.as_str(), group.as_slice()));
+        }
+        crate::plots::scatter(
+            &plots.join("region"),
+            &all,
+            "pelvis x relative to the stance heel (m)",
+            "pelvis height (m)",
+            "Single-support initial conditions (Subject 4, Table 4.1) by outcome",
+        )
+        .map_err(failed)?;
+        written.push("plots/region.png".to_string());
+        let mut csv = String::from("pelvis_x_m,pelvis_y_m,feasible\n");
+        for (x, y, f) in &region {
+            let _ = writeln!(csv, "{x},{y},{f}");
+        }
+        std::fs::write(dir.join("region.csv"), csv)?;
+        return Ok(written);
+    }
+    let shown: Vec<&CaseOutcome> = outcomes
+        .iter()
+        .filter(|o| {
+            kind != StudyKind::Costs
+                || o.name
+                    .starts_with(outcomes[0].name.split('_').next().unwrap_or(""))
+                    && o.name.contains("_ds1_")
+        })
+        .filter(|o| !o.first_period_angles.is_empty())
+        .take(10)
+        .collect();
+    if shown.is_empty() {
+        return Ok(written);
+    }
+    let percent: Vec<f64> = (0..=100).map(f64::from).collect();
+    for (joint, name) in [(0usize, "hip"), (1, "knee"), (2, "ankle")] {
+        let values: Vec<Vec<f64>> = shown
+            .iter()
+            .map(|o| o.first_period_angles.iter().map(|a| a[joint]).collect())
+            .collect();
+        let series: Vec<(&str, &[f64])> = shown
+            .iter()
+            .zip(&values)
+            .map(|(o, v)| (o.name.as_str(), v.as_slice()))
+            .collect();
+        let stem = format!("right_{name}");
+        crate::plots::line_plot(
+            &plots.join(&stem),
+            &percent,
+            &series,
+            "% of the first period",
+            &format!("right {name} angle, model convention (deg)"),
+            &format!(
+                "Right {name} over the first period, by case ({})",
+                kind.name()
+            ),
+        )
+        .map_err(failed)?;
+        written.push(format!("plots/{stem}.png"));
+    }
+    Ok(written)
+}
+
+/// `summary.md`: what the study asks, the thesis's answer, a table of the cases, the plots,
+/// and the plain-text detail.
+fn summary_markdown(
+    kind: StudyKind,
+    outcomes: &[CaseOutcome],
+    plots: &[String],
+    detail: &str,
+) -> String {
+    let mut out = String::new();
+    let (question, thesis) = match kind {
+        StudyKind::Ic => (
+            "Single support of Subject 4 from the 20 initial conditions of thesis Table 4.1 (pelvis position relative to the stance heel at toe-off, step length 0.7345 m, speed 1.3854 m/s), with the default and the faithful configuration.",
+            "The thesis: 0 of 20 reached heel strike at the target step length.",
+        ),
+        StudyKind::Actuation => (
+            "Single support of Subject 2 from the end of a simulated double support, with the joint-actuation components of the four MPC joints switched off case by case (thesis 4.1.2), and the thesis's Laguerre controller with its coefficient initial guess ×1 and ×100 (Fig. 4.7).",
+            "The thesis: the joint angles were the same with and without the controller term, and a 100× initial guess changed nearly nothing.",
+        ),
+        StudyKind::Costs => (
+            "Double support with the Sun target (pelvis forward velocity at toe-off), the thesis's (forward and upward velocity), work on the COM and dynamic effort, under both toe-off rules, for Subjects 1, 2 and 4; then full cycles with each target (thesis 4.2, Figs. 4.8–4.10).",
+            "The thesis compared the targets over double support only; its cycle had no real toe-off or heel strike.",
+        ),
+        StudyKind::Laguerre => (
+            "Single support of Subject 2 with each torque basis: the thesis's Laguerre network (M = 6, a = 0.8), Laguerre variants and cubic B-splines; one open-loop solve with the sensitivity of the terminal step length and heel height to the decision vector, then the closed loop.",
+            "The thesis used Laguerre M = 6, a = 0.8 added to base polynomials and never reached heel strike.",
+        ),
+    };
+    let _ = writeln!(
+        out,
+        "# gait study {}
+
+{question}
+
+{thesis}
+",
+        kind.name()
+    );
+    let mut counts: Vec<(String, usize)> = Vec::new();
+    for o in outcomes {
+        let key = format!("{} / {}", o.config, o.outcome);
+        match counts.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, n)) => *n += 1,
+            None => counts.push((key, 1)),
+        }
+    }
+    let _ = writeln!(
+        out,
+        "## Outcomes
+
+| configuration / outcome | cases |
+|---|---:|"
+    );
+    for (k, n) in &counts {
+        let _ = writeln!(out, "| {k} | {n} |");
+    }
+    let _ = writeln!(
+        out,
+        "
+## Cases
+
+| case | configuration | status | outcome | SS step (m) | SS step error (%) | pelvis vx, vy at the first event (m/s) | cycle (s) | steps L / R (m) | stance L / R (%) | MPC steps | unapplied solves |
+|---|---|---|---|---:|---:|---|---:|---|---|---:|---:|"
+    );
+    for o in outcomes {
+        let (step, error) = o
+            .single_support
+            .as_ref()
+            .map(|s| {
+                (
+                    format!("{:.4}", s.step_length_m),
+                    format!("{:+.2}", s.step_error_pct),
+                )
+            })
+            .unwrap_or_default();
+        let (cycle, steps, stance) = o
+            .metrics
+            .as_ref()
+            .map(|m| {
+                (
+                    format!("{:.3} (target {:.3})", m.cycle_time_s, o.targets.0),
+                    format!(
+                        "{:.3} / {:.3} (target {:.3})",
+                        m.step_length_left_m, m.step_length_right_m, o.targets.1
+                    ),
+                    format!("{:.1} / {:.1}", m.stance_pct_left, m.stance_pct_right),
+                )
+            })
+            .unwrap_or_default();
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} | {step} | {error} | {:.3}, {:.3} | {cycle} | {steps} | {stance} | {} | {} |",
+            o.name,
+            o.config,
+            o.status,
+            o.outcome,
+            o.end_pelvis_velocity_mps[0],
+            o.end_pelvis_velocity_mps[1],
+            o.mpc_steps,
+            o.failures
+        );
+    }
+    if !plots.is_empty() {
+        let _ = writeln!(
+            out,
+            "
+## Plots
+"
+        );
+        for p in plots {
+            let _ = writeln!(
+                out,
+                "![{p}]({p})
+"
+            );
+        }
+    }
+    let _ = writeln!(
+        out,
+        "## Detail
+
+```text
+{detail}```"
+    );
+    out
 }
 
 fn summary_text(
@@ -701,8 +1081,12 @@ fn summary_text(
             let peak = d.peak_torque_nm.iter().cloned().fold(0.0, f64::max);
             let _ = writeln!(
                 out,
-                "      open loop: {} after {} iterations; {terminal}; effort {:.1} N²m²s; peak torque {:.1} N·m",
-                stats.status, stats.sqp_iterations, d.effort, peak
+                "      open loop: {} after {} iterations; planned end {:.3} s after the start; {terminal}; effort {:.1} N²m²s; peak torque {:.1} N·m",
+                stats.status,
+                stats.sqp_iterations,
+                d.end_time_s - stats.t,
+                d.effort,
+                peak
             );
         }
     }

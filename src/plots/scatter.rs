@@ -1,0 +1,78 @@
+//! A scatter plot of labelled point groups.
+
+use std::path::{Path, PathBuf};
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::draw::{self, DrawFailure, Figure};
+use super::series::PALETTE;
+use super::{PlotError, write_both};
+
+struct ScatterFigure<'a> {
+    title: &'a str,
+    x_desc: &'a str,
+    y_desc: &'a str,
+    groups: &'a [(&'a str, &'a [(f64, f64)])],
+}
+
+impl Figure for ScatterFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (900, 600)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFailure> {
+        let body = root.titled(self.title, draw::font(draw::TITLE_SIZE))?;
+        let points = || self.groups.iter().flat_map(|(_, p)| p.iter());
+        let x_range = draw::padded(draw::finite_range(points().map(|p| p.0)), 0.05, 0.0..1.0);
+        let y_range = draw::padded(draw::finite_range(points().map(|p| p.1)), 0.08, 0.0..1.0);
+        let mut chart = ChartBuilder::on(&body)
+            .margin(10)
+            .margin_right(24)
+            .x_label_area_size(40)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x_range, y_range)?;
+        draw::configure_mesh(&mut chart, self.x_desc, self.y_desc)?;
+        for (k, (name, group)) in self.groups.iter().enumerate() {
+            // The first group is the background (small grey dots); the others are marked.
+            let (colour, size) = if k == 0 {
+                (RGBColor(175, 175, 175), 3)
+            } else {
+                (PALETTE[(k - 1) % PALETTE.len()], 6)
+            };
+            let style = colour.filled();
+            chart
+                .draw_series(
+                    group
+                        .iter()
+                        .filter(|p| p.0.is_finite() && p.1.is_finite())
+                        .map(|&p| Circle::new(p, size, style)),
+                )?
+                .label(*name)
+                .legend(move |(x, y)| Circle::new((x + 10, y), size, style));
+        }
+        draw::draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+        Ok(())
+    }
+}
+
+/// A scatter plot: the first of `groups` as small grey background dots (e.g. a feasible
+/// region), each further group in its own colour (Tableau 10) with a legend entry. Axis labels
+/// carry the units. Writes `STEM.png` and `STEM.svg` (900 × 600 px).
+pub fn scatter(
+    stem: &Path,
+    groups: &[(&str, &[(f64, f64)])],
+    x_label: &str,
+    y_label: &str,
+    title: &str,
+) -> Result<Vec<PathBuf>, PlotError> {
+    write_both(
+        stem,
+        &ScatterFigure {
+            title,
+            x_desc: x_label,
+            y_desc: y_label,
+            groups,
+        },
+    )
+}
