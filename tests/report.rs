@@ -286,12 +286,13 @@ fn write_folder(dir: &Path, params: &eom::Params) {
     }
 }
 
-const PLOTS: [&str; 5] = [
+const PLOTS: [&str; 6] = [
     "joint_angles",
     "joint_moments",
     "ground_reaction_forces",
     "stick_figures",
     "torques",
+    "com_energy",
 ];
 
 #[test]
@@ -335,8 +336,8 @@ fn complete_run_gets_plots_motion_and_report() {
     // The angle comparison and the solver table.
     assert!(html.contains("knee_flexion_r") && html.contains("<td>7.3</td>"));
     assert!(html.contains("<td>SS2</td>"));
-    // The five plots are embedded, nothing is fetched from elsewhere.
-    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 5);
+    // The six plots are embedded, nothing is fetched from elsewhere.
+    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 6);
     assert!(!html.contains("http://") && !html.contains("https://"));
     assert!(html.contains("wall time"));
 
@@ -425,7 +426,7 @@ fn failed_run_gets_a_report_without_cycle_plots() {
     for stem in &PLOTS[2..] {
         assert!(dir.join("plots").join(format!("{stem}.png")).is_file());
     }
-    assert_eq!(written.len(), 3 * 2 + 2);
+    assert_eq!(written.len(), 4 * 2 + 2);
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     assert!(html.contains("fell"));
     assert!(
@@ -433,7 +434,7 @@ fn failed_run_gets_a_report_without_cycle_plots() {
         "escaped failure"
     );
     assert!(html.contains("joint_angles.csv is absent"));
-    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 3);
+    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 4);
     assert!(dir.join("motion.mot").is_file());
 }
 

@@ -195,6 +195,9 @@ pub(crate) struct Trajectory {
     pub tau: Vec<[f64; NJ]>,
     /// Ground force (F_x, F_y) (N) on heel_r, toe_r, heel_l, toe_l.
     pub forces: Vec<[[f64; 2]; NP]>,
+    /// Whole-body centre of mass (x, y) (m) and its velocity (m/s); empty when the file has
+    /// no COM columns.
+    pub com: Vec<[f64; 4]>,
 }
 
 fn error(path: &Path, message: impl Into<String>) -> ReportError {
@@ -399,6 +402,10 @@ pub(crate) fn parse_trajectory(path: &Path, text: &str) -> Result<Trajectory, Re
             ])
         })
         .collect::<Result<_, ReportError>>()?;
+    let com_cols: Option<Vec<usize>> = ["com_x_m", "com_y_m", "com_vx_mps", "com_vy_mps"]
+        .iter()
+        .map(|c| csv.optional_column(c))
+        .collect();
     let mut out = Trajectory::default();
     let mut last_t = f64::NEG_INFINITY;
     for (line, record) in &csv.records {
@@ -431,6 +438,13 @@ pub(crate) fn parse_trajectory(path: &Path, text: &str) -> Result<Trajectory, Re
         for (f, cols) in forces.iter_mut().zip(&force_cols) {
             f[0] = csv.number(line, record, cols[0])?;
             f[1] = csv.number(line, record, cols[1])?;
+        }
+        if let Some(cols) = &com_cols {
+            let mut com = [0.0; 4];
+            for (v, &k) in com.iter_mut().zip(cols) {
+                *v = csv.number(line, record, k)?;
+            }
+            out.com.push(com);
         }
         out.t.push(t);
         out.q.push(q);

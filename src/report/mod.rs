@@ -337,6 +337,47 @@ pub fn build(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
          hip flexor, knee extensor and ankle dorsiflexor torque.",
     )?;
 
+    if trajectory.com.len() == trajectory.t.len() && !trajectory.com.is_empty() {
+        // Thesis eq. 3.1: E_COM = m·g·(y_c − y_c,0) + ½·m·|v_c|², the energy whose changes
+        // the COM-work cost penalises (eq. 3.2).
+        let g = model.params.gravity;
+        let y0 = trajectory.com[0][1];
+        let potential: Vec<f64> = trajectory
+            .com
+            .iter()
+            .map(|c| body_mass_kg * g * (c[1] - y0))
+            .collect();
+        let kinetic: Vec<f64> = trajectory
+            .com
+            .iter()
+            .map(|c| 0.5 * body_mass_kg * (c[2] * c[2] + c[3] * c[3]))
+            .collect();
+        let kinetic0 = kinetic[0];
+        let kinetic: Vec<f64> = kinetic.iter().map(|k| k - kinetic0).collect();
+        let total: Vec<f64> = potential.iter().zip(&kinetic).map(|(p, k)| p + k).collect();
+        let stem = plots_dir.join("com_energy");
+        let title = format!("Centre-of-mass energy — {who}");
+        let files = plots::time_series(
+            &stem,
+            &trajectory.t,
+            &[
+                ("potential m·g·Δy", potential.as_slice()),
+                ("kinetic ½m|v|² − start", kinetic.as_slice()),
+                ("total (eq. 3.1)", total.as_slice()),
+            ],
+            "energy change from the start (J)",
+            &title,
+        )
+        .map_err(|e| plot_error(&stem, e))?;
+        drawn.add(
+            files,
+            "Centre-of-mass energy",
+            "Potential and kinetic energy of the whole-body centre of mass relative to the \
+             start (J): their exchange is the inverted-pendulum mechanism of walking; the \
+             total's changes are the work on the COM of thesis eq. 3.1–3.2.",
+        )?;
+    }
+
     // The OpenSim motion.
     let mut mapping = MotMapping::default();
     if let Some(offset) = pelvic_tilt_offset_deg {
