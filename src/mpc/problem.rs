@@ -105,6 +105,21 @@ pub enum Switch {
     ToeDown(usize),
 }
 
+/// The double-support contact change under the toe-off rule "lag toe unloaded" alone: the
+/// lead foot is not required to come flat before toe-off, so a lead foot on its heel stays on
+/// its heel in the prediction and only a flat lag foot's heel-off is planned (with the lead
+/// foot already flat, as [`next_segment`]).
+pub fn next_segment_lead_on_heel(topology: Topology) -> Option<(Switch, Topology)> {
+    use Topology::*;
+    let (heel_r, heel_l) = (0, 2);
+    match topology {
+        DoubleSupportLeftLeads | DoubleSupportRightLeads => None,
+        DoubleSupportLeftLeadsLagFlat => Some((Switch::HeelOff(heel_r), DoubleSupportLeftLeads)),
+        DoubleSupportRightLeadsLagFlat => Some((Switch::HeelOff(heel_l), DoubleSupportRightLeads)),
+        other => next_segment(other),
+    }
+}
+
 /// The contact change the prediction plans for, and the topology after it: in single support
 /// the stance heel-off (a flat stance foot) or the stance foot flat (a stance foot on its heel);
 /// in double support the lead foot flat (a lead foot on its heel) or the lag heel-off (a flat
@@ -325,6 +340,11 @@ impl<'a> MpcProblem<'a> {
         let planned_switch = match setup.kind {
             PeriodKind::SingleSupport if !config.mpc.single_support_switches => None,
             PeriodKind::DoubleSupport if !config.mpc.double_support_switches => None,
+            PeriodKind::DoubleSupport
+                if config.constraints.toe_off_rule == ToeOffRule::LagToeUnloaded =>
+            {
+                next_segment_lead_on_heel(model.topology())
+            }
             _ => next_segment(model.topology()),
         };
         match planned_switch {
