@@ -231,6 +231,11 @@ pub struct ConstraintSettings {
     pub ground_tolerance_m: f64,
     /// Whether the step length target is also an equality at heel strike (thesis 4.1.2).
     pub step_length_equality: bool,
+    /// Single support: the swing heel at least this fraction of the step-length target ahead
+    /// of the stance heel at heel strike (an inequality; 0 = off). Rules out the plans that put
+    /// the foot down early, a local optimum of the first solve of a period.
+    #[serde(default)]
+    pub min_step_fraction: f64,
     /// Largest speed of the swing heel (each of forward and downward) at heel strike (m/s).
     /// Default 1.0, chosen by measurement: with 5.0 (no bound in effect) hard landings made the
     /// compliant heel bounce and the trailing foot lift at once; the six 5-stride runs
@@ -345,6 +350,7 @@ impl MpcConfig {
                 limit_node_stride: 10,
                 ground_tolerance_m: 0.003,
                 step_length_equality: false,
+                min_step_fraction: 0.0,
                 heel_strike_speed_mps: 1.0,
                 toe_off_rule: ToeOffRule::LagToeUnloadedLeadToeDown,
                 joint_limits: true,
@@ -564,6 +570,14 @@ impl MpcConfig {
             m.recovery_solves as f64,
             0.0,
             100.0,
+            "",
+        )?;
+        check_range(
+            ctx,
+            "constraints.min_step_fraction",
+            self.constraints.min_step_fraction,
+            0.0,
+            1.0,
             "",
         )?;
         check_range(

@@ -184,6 +184,13 @@ enum RowSpec {
     HeightAt { node: usize, point: usize },
     /// `x_heel − x_stance_heel − step length = 0`.
     StepLength { node: usize, point: usize },
+    /// The swing heel at least `fraction` of the step-length target ahead of the stance heel:
+    /// fraction·L − (x − x_stance heel) ≤ 0 (m).
+    MinStepLength {
+        node: usize,
+        point: usize,
+        fraction: f64,
+    },
     /// `Σ λ_rows − target = 0`.
     Force {
         node: usize,
@@ -531,6 +538,13 @@ impl<'a> MpcProblem<'a> {
                     eq.push(RowSpec::StepLength {
                         node: last,
                         point: heel(swing),
+                    });
+                }
+                if c.min_step_fraction > 0.0 {
+                    ineq.push(RowSpec::MinStepLength {
+                        node: last,
+                        point: heel(swing),
+                        fraction: c.min_step_fraction,
                     });
                 }
                 // A soft heel strike: the heel arrives slowly, as in normal gait, so the impact
@@ -1280,6 +1294,19 @@ impl<'a> MpcProblem<'a> {
                 Row {
                     value: p[*point][0] - setup.stance_heel_x - setup.step_length,
                     gradient: self.q_gradient(*node, &j[2 * point], derivatives),
+                }
+            }
+            RowSpec::MinStepLength {
+                node,
+                point,
+                fraction,
+            } => {
+                let (p, j) = points(*node);
+                let mut gradient = self.q_gradient(*node, &j[2 * point], derivatives);
+                gradient.iter_mut().for_each(|g| *g = -*g);
+                Row {
+                    value: fraction * setup.step_length - (p[*point][0] - setup.stance_heel_x),
+                    gradient,
                 }
             }
             RowSpec::Force { node, rows, target } => {
