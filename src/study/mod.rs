@@ -86,6 +86,8 @@ pub struct SingleSupportOutcome {
     pub step_error_pct: f64,
     /// Whether the swing foot touched the ground before (a scuff or a premature landing).
     pub early_contact: bool,
+    /// When the first such contact came, after the period's start (s).
+    pub early_contact_after_s: Option<f64>,
     /// Duration (s).
     pub duration_s: f64,
     /// Success: heel strike, step length within 2 %, no earlier contact.
@@ -494,6 +496,7 @@ pub fn run_case(case: &Case) -> CaseOutcome {
             // Contacts of the swing foot after it left the ground and before the end.
             let mut left_ground = false;
             let mut early_contact = false;
+            let mut early_contact_after_s = None;
             let end_time = match period.end {
                 PeriodEnd::Event { time, .. } => time,
                 _ => f64::INFINITY,
@@ -505,6 +508,9 @@ pub fn run_case(case: &Case) -> CaseOutcome {
                 if !e.touchdown {
                     left_ground = true;
                 } else if left_ground && e.t < end_time - 1e-9 {
+                    if !early_contact {
+                        early_contact_after_s = Some(e.t - period.start_s);
+                    }
                     early_contact = true;
                 }
             }
@@ -514,6 +520,7 @@ pub fn run_case(case: &Case) -> CaseOutcome {
                 step_length_m: step,
                 step_error_pct,
                 early_contact,
+                early_contact_after_s,
                 duration_s: match period.end {
                     PeriodEnd::Event { time, .. }
                     | PeriodEnd::Fell { time, .. }
@@ -655,7 +662,7 @@ pub fn table_csv(outcomes: &[CaseOutcome]) -> String {
     for name in &parameter_names {
         let _ = write!(out, ",{name}");
     }
-    out.push_str(",status,outcome,events,ss_heel_strike,ss_step_length_m,ss_step_error_pct,ss_early_contact,ss_success,end_pelvis_vx_mps,end_pelvis_vy_mps,mpc_steps,sqp_iterations,unapplied_solves");
+    out.push_str(",status,outcome,events,ss_heel_strike,ss_step_length_m,ss_step_error_pct,ss_early_contact,ss_early_contact_after_s,ss_success,end_pelvis_vx_mps,end_pelvis_vy_mps,mpc_steps,sqp_iterations,unapplied_solves");
     out.push_str(",target_cycle_time_s,target_step_length_m,cycle_time_s,step_length_left_m,step_length_right_m,stance_pct_left,stance_pct_right,double_support_pct");
     out.push_str(",open_loop_status,open_loop_iterations,open_loop_step_length_m,open_loop_heel_height_m,sensitivity_sv_max,sensitivity_sv_min,open_loop_effort,open_loop_peak_torque_nm\n");
     for o in outcomes {
@@ -673,11 +680,18 @@ pub fn table_csv(outcomes: &[CaseOutcome]) -> String {
             Some(s) => {
                 let _ = write!(
                     out,
-                    ",{},{},{},{},{}",
-                    s.heel_strike, s.step_length_m, s.step_error_pct, s.early_contact, s.success
+                    ",{},{},{},{},{},{}",
+                    s.heel_strike,
+                    s.step_length_m,
+                    s.step_error_pct,
+                    s.early_contact,
+                    s.early_contact_after_s
+                        .map(|t| t.to_string())
+                        .unwrap_or_default(),
+                    s.success
                 );
             }
-            None => out.push_str(",,,,,"),
+            None => out.push_str(",,,,,,"),
         }
         let _ = write!(
             out,
@@ -1055,8 +1069,15 @@ fn summary_text(
     for o in outcomes {
         let detail = match &o.single_support {
             Some(s) => format!(
-                "HS {} step {:.4} m ({:+.2} %) early contact {} success {}",
-                s.heel_strike, s.step_length_m, s.step_error_pct, s.early_contact, s.success
+                "HS {} step {:.4} m ({:+.2} %) early contact {}{} success {}",
+                s.heel_strike,
+                s.step_length_m,
+                s.step_error_pct,
+                s.early_contact,
+                s.early_contact_after_s
+                    .map(|t| format!(" (after {t:.3} s)"))
+                    .unwrap_or_default(),
+                s.success
             ),
             None => format!(
                 "end pelvis velocity ({:.3}, {:.3}) m/s",
