@@ -280,7 +280,13 @@ pub fn toe_off_state(
         ];
         if residual.iter().all(|r| r.abs() < 1e-12) {
             let qd = consistent_velocities(model, &q, &qd, &[4, 5, 7, 2, 3], speed);
-            return Some(plant.state_at(0.0, q, qd));
+            let mut state = plant.state_at(0.0, q, qd);
+            // At toe-off the swing toe has just left the ground: it is not in contact, though
+            // it sits on the ground to rounding (the plant registers a lift-off only when a
+            // point crosses from below the ground, so a point flagged in contact that starts a
+            // hair above it would keep the flag while it flies).
+            state.contacts[1].active = false;
+            return Some(state);
         }
         let rows = [jac[4], jac[5], jac[7], jac[2], jac[3]];
         let j = DMatrix::from_fn(5, 6, |r, c| rows[r][3 + c]);
