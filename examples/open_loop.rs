@@ -15,7 +15,7 @@ use std::fmt::Write as _;
 use std::sync::Arc;
 
 use gaitmpc::basis::{BSplineBasis, BSplineKnots};
-use gaitmpc::cycle::{self, CYCLE, CycleSettings, DOUBLE_SUPPORT_FRACTION};
+use gaitmpc::cycle::{self, CYCLE, CycleSettings};
 use gaitmpc::mpc::base::base_torques;
 use gaitmpc::mpc::law::{ControlLaw, JointRoles, LawCommand, Plan};
 use gaitmpc::mpc::{MpcConfig, PeriodKind};
@@ -54,8 +54,8 @@ fn main() {
     // SS1, open loop: base torques on the MPC joints, PD on the stance hip and knee, no control term.
     let (kind, stance) = CYCLE[1];
     assert_eq!(kind, PeriodKind::SingleSupport);
-    let nominal = (0.5 - DOUBLE_SUPPORT_FRACTION) * prepared.targets.cycle_time_s();
-    let mass = gaitmpc::run::total_mass(plant);
+    let nominal = cycle::nominal_duration(kind, prepared.targets.cycle_time_s());
+    let mass = plant.total_mass();
     let roles = JointRoles::single_support(stance, &prepared.inputs.config.pd);
     let base = base_torques(kind, stance, &roles, state.t, nominal, mass);
     let basis =

@@ -351,17 +351,6 @@ pub fn simulate(
     settings: &CycleSettings,
     progress: &mut dyn FnMut(usize, usize),
 ) -> CycleResult {
-    let cycle = targets.cycle_time_s();
-    let mass: f64 = {
-        let p = &plant.model().params;
-        p.hat_mass
-            + p.thigh_r_mass
-            + p.thigh_l_mass
-            + p.shank_r_mass
-            + p.shank_l_mass
-            + p.foot_r_mass
-            + p.foot_l_mass
-    };
     let mut state = initial.clone();
     let mut recorder = IntervalRecorder::new(settings.record_interval_s, state.t);
     let mut periods = Vec::new();
@@ -370,20 +359,7 @@ pub fn simulate(
     let max_state_jump = 0.0f64;
     for index in 0..total {
         let (kind, lead) = CYCLE[(settings.first_period + index) % 4];
-        let nominal = match kind {
-            PeriodKind::DoubleSupport => DOUBLE_SUPPORT_FRACTION * cycle,
-            PeriodKind::SingleSupport => (0.5 - DOUBLE_SUPPORT_FRACTION) * cycle,
-        };
-        let setup = period_setup(plant, config, targets, &state, kind, lead, nominal, mass);
-        let roles = match kind {
-            PeriodKind::SingleSupport => JointRoles::single_support(lead, &config.pd),
-            PeriodKind::DoubleSupport => {
-                JointRoles::double_support(lead, &config.pd, config.mpc.double_support_joints)
-            }
-        };
-        let base = base_torques(kind, lead, &roles, state.t, nominal, mass);
-        let mut controller =
-            PeriodController::new(plant, setup, config, base, state.t + nominal, &state);
+        let mut controller = period_controller(plant, config, targets, &state, kind, lead);
         controller.set_seed(
             periods
                 .iter()
@@ -420,6 +396,33 @@ pub fn simulate(
         completed,
         max_state_jump,
     }
+}
+
+/// The nominal duration (s) of a period of `kind` in a cycle of `cycle_time_s`: double support
+/// [`DOUBLE_SUPPORT_FRACTION`] of it, single support the rest of the half cycle.
+pub fn nominal_duration(kind: PeriodKind, cycle_time_s: f64) -> f64 {
+    match kind {
+        PeriodKind::DoubleSupport => DOUBLE_SUPPORT_FRACTION * cycle_time_s,
+        PeriodKind::SingleSupport => (0.5 - DOUBLE_SUPPORT_FRACTION) * cycle_time_s,
+    }
+}
+
+/// The controller of a period of `kind` (DS leading foot / SS stance foot `lead`) starting at
+/// `state`: its setup, joint split and base torques over the nominal duration.
+pub fn period_controller<'a>(
+    plant: &'a Plant,
+    config: &'a MpcConfig,
+    targets: &GaitTargets,
+    state: &PlantState,
+    kind: PeriodKind,
+    lead: Side,
+) -> PeriodController<'a> {
+    let nominal = nominal_duration(kind, targets.cycle_time_s());
+    let mass = plant.total_mass();
+    let setup = period_setup(plant, config, targets, state, kind, lead, nominal, mass);
+    let roles = JointRoles::of_period(kind, lead, config);
+    let base = base_torques(kind, lead, &roles, state.t, nominal, mass);
+    PeriodController::new(plant, setup, config, base, state.t + nominal, state)
 }
 
 /// The fixed data of one period starting at `state`.

@@ -277,47 +277,17 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode, CliError> {
 /// toe-off pose): one evaluation of values and exact derivatives (prediction over the horizon
 /// with forward sensitivities, costs, constraints), and the same per prediction node.
 fn single_support_evaluation(prepared: &run::Prepared) -> Vec<Measurement> {
-    use gaitmpc::cycle::{self, CYCLE, DOUBLE_SUPPORT_FRACTION};
-    use gaitmpc::mpc::{JointRoles, PeriodController, base::base_torques};
-    let bands = gaitmpc::subject::normative::angle_bands(gaitmpc::subject::AngleSource::Winter);
-    let (step, speed) = gaitmpc::study::TABLE_4_1_STEP_SPEED;
-    let cycle_time = prepared.targets.cycle_time_s();
-    let Some(state) = gaitmpc::study::TABLE_4_1.iter().find_map(|&pelvis| {
-        cycle::toe_off_state(
-            &prepared.plant,
-            bands,
-            &prepared.clinical,
-            step,
-            pelvis,
-            speed,
-            cycle_time,
-        )
-    }) else {
+    let Some(state) = gaitmpc::study::first_table_4_1_toe_off(prepared) else {
         return Vec::new();
     };
-    let (kind, lead) = CYCLE[1];
-    let config = &prepared.inputs.config;
-    let nominal = (0.5 - DOUBLE_SUPPORT_FRACTION) * cycle_time;
-    let mass = run::total_mass(&prepared.plant);
-    let setup = cycle::period_setup(
+    let (kind, lead) = gaitmpc::cycle::CYCLE[1];
+    let mut controller = gaitmpc::cycle::period_controller(
         &prepared.plant,
-        config,
+        &prepared.inputs.config,
         &prepared.targets,
         &state,
         kind,
         lead,
-        nominal,
-        mass,
-    );
-    let roles = JointRoles::single_support(lead, &config.pd);
-    let base = base_torques(kind, lead, &roles, state.t, nominal, mass);
-    let mut controller = PeriodController::new(
-        &prepared.plant,
-        setup,
-        config,
-        base,
-        state.t + nominal,
-        &state,
     );
     let (nodes, _variables, times) = controller.time_evaluations(&state, 31);
     let full = 1e9 * median(times);

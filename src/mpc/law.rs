@@ -121,6 +121,21 @@ impl JointRoles {
         }
     }
 
+    /// The split of a period of `kind` whose DS leading foot / SS stance foot is `lead`, as
+    /// `config` chooses it.
+    pub fn of_period(
+        kind: crate::mpc::PeriodKind,
+        lead: Side,
+        config: &crate::mpc::MpcConfig,
+    ) -> Self {
+        match kind {
+            crate::mpc::PeriodKind::SingleSupport => Self::single_support(lead, &config.pd),
+            crate::mpc::PeriodKind::DoubleSupport => {
+                Self::double_support(lead, &config.pd, config.mpc.double_support_joints)
+            }
+        }
+    }
+
     /// Double support with `lead` leading. The thesis's split (Table 3.1): MPC on both knees
     /// and ankles, PD on both hips sharing the HAT-upright torque. The `swing_leg` split drives
     /// the whole lag leg (hip, knee, ankle: the leg about to swing, as in single support) and the

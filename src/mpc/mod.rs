@@ -246,12 +246,7 @@ impl<'a> PeriodController<'a> {
         nominal_end: f64,
         state: &PlantState,
     ) -> Self {
-        let roles = match setup.kind {
-            PeriodKind::SingleSupport => JointRoles::single_support(setup.lead, &config.pd),
-            PeriodKind::DoubleSupport => {
-                JointRoles::double_support(setup.lead, &config.pd, config.mpc.double_support_joints)
-            }
-        };
+        let roles = JointRoles::of_period(setup.kind, setup.lead, config);
         let functions = config.mpc.basis_functions;
         let blocks = roles.mpc.len();
         let basis: Arc<dyn TorqueBasis> = match config.mpc.basis {
@@ -483,12 +478,9 @@ impl<'a> PeriodController<'a> {
         (stats, self.diagnostics.take())
     }
 
-    /// The data of a first step's NLP from `state` (no solve): setup, law, projected initial
-    /// state and every coefficient active.
-    fn first_step_parts(
-        &mut self,
-        state: &PlantState,
-    ) -> (PeriodSetup, ControlLaw, State, Vec<usize>) {
+    /// The internal model set to the topology of the plant's current contacts, pinned where
+    /// its points are now, and the plant state projected onto its constraints.
+    fn pinned_state(&mut self, state: &PlantState) -> State {
         let topology = topology(
             self.setup.kind,
             self.setup.lead,
@@ -497,6 +489,16 @@ impl<'a> PeriodController<'a> {
         self.internal.set_topology(topology, &state.q);
         let mut x0 = join(&state.q, &state.qd);
         self.internal.project(&mut x0);
+        x0
+    }
+
+    /// The data of a first step's NLP from `state` (no solve): setup, law, projected initial
+    /// state and every coefficient active.
+    fn first_step_parts(
+        &mut self,
+        state: &PlantState,
+    ) -> (PeriodSetup, ControlLaw, State, Vec<usize>) {
+        let x0 = self.pinned_state(state);
         let coefficients = self.law.roles.mpc.len() * self.law.plan.functions();
         let mut setup = self.setup.clone();
         setup.heel_off_guess = self.heel_off_time.unwrap_or(setup.heel_off_guess);
@@ -575,15 +577,7 @@ impl<'a> PeriodController<'a> {
     fn plan_step(&mut self, state: &PlantState, first: bool) -> StepStats {
         let t0 = state.t;
         let config = self.config;
-        // The topology of the plant's current contacts, pinned where its points are now.
-        let topology = topology(
-            self.setup.kind,
-            self.setup.lead,
-            &state.contacts.map(|c| c.active),
-        );
-        self.internal.set_topology(topology, &state.q);
-        let mut x0 = join(&state.q, &state.qd);
-        self.internal.project(&mut x0);
+        let x0 = self.pinned_state(state);
         let min_end = t0 + config.mpc.min_horizon_s;
         if !first && self.law.plan.end_time < min_end {
             // The planned event is less than a minimum horizon away: keep the plan and let the

@@ -284,6 +284,21 @@ struct Row {
     gradient: Vec<f64>,
 }
 
+impl Row {
+    /// The sum of two rows (values and gradients).
+    fn plus(self, other: Row) -> Row {
+        Row {
+            value: self.value + other.value,
+            gradient: self
+                .gradient
+                .iter()
+                .zip(&other.gradient)
+                .map(|(a, b)| a + b)
+                .collect(),
+        }
+    }
+}
+
 /// The NLP of one MPC step.
 pub struct MpcProblem<'a> {
     setup: &'a PeriodSetup,
@@ -1326,16 +1341,7 @@ impl<'a> MpcProblem<'a> {
                 sign,
             } => {
                 let x = lambda_sum(*node, x_rows, *sign);
-                let y = lambda_sum(*node, y_rows, -c.friction_coefficient);
-                Row {
-                    value: x.value + y.value,
-                    gradient: x
-                        .gradient
-                        .iter()
-                        .zip(&y.gradient)
-                        .map(|(a, b)| a + b)
-                        .collect(),
-                }
+                x.plus(lambda_sum(*node, y_rows, -c.friction_coefficient))
             }
             RowSpec::Above {
                 node,
@@ -1412,19 +1418,7 @@ impl<'a> MpcProblem<'a> {
                 earlier_rows,
                 later,
                 later_rows,
-            } => {
-                let a = lambda_sum(*earlier, earlier_rows, -1.0);
-                let b = lambda_sum(*later, later_rows, 1.0);
-                Row {
-                    value: a.value + b.value,
-                    gradient: a
-                        .gradient
-                        .iter()
-                        .zip(&b.gradient)
-                        .map(|(x, y)| x + y)
-                        .collect(),
-                }
-            }
+            } => lambda_sum(*earlier, earlier_rows, -1.0).plus(lambda_sum(*later, later_rows, 1.0)),
             RowSpec::VelocityBound {
                 node,
                 point,

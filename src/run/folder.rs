@@ -410,7 +410,7 @@ pub fn parameters_json(prepared: &Prepared) -> String {
         "subject": prepared.inputs.subject.id,
         "subject_file": prepared.inputs.subject.file,
         "condition": prepared.inputs.condition.name,
-        "body_mass_kg": super::total_mass(&prepared.plant),
+        "body_mass_kg": prepared.plant.total_mass(),
         "pelvic_tilt_offset_deg": prepared.clinical.pelvic_tilt_offset_deg,
         "parameters": map,
     });

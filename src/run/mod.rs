@@ -162,7 +162,7 @@ pub fn prepare(mut inputs: Inputs) -> Result<Prepared, InputError> {
     inputs.config.targets.speed_mps = Some(speed_mps);
     inputs.config.targets.upward_velocity_mps = targets.upward_velocity_mps;
     let initial = cycle::initial_state(&plant, &targets, bands, &clinical);
-    let body_weight_n = plant.model().params.gravity * total_mass(&plant);
+    let body_weight_n = plant.model().params.gravity * plant.total_mass();
     let measured_gait = measured;
     Ok(Prepared {
         inputs,
@@ -174,18 +174,6 @@ pub fn prepare(mut inputs: Inputs) -> Result<Prepared, InputError> {
         measured_gait,
         step_source,
     })
-}
-
-/// Total body mass (kg).
-pub fn total_mass(plant: &Plant) -> f64 {
-    let p = &plant.model().params;
-    p.hat_mass
-        + p.thigh_r_mass
-        + p.thigh_l_mass
-        + p.shank_r_mass
-        + p.shank_l_mass
-        + p.foot_r_mass
-        + p.foot_l_mass
 }
 
 /// How a simulation ended.

@@ -20,8 +20,7 @@
 use crate::cycle::{self, CycleSettings};
 use crate::evaluation::GaitEvent;
 use crate::mpc::{
-    BasisKind, MpcConfig, PeriodController, PeriodEnd, PeriodKind, PlanDiagnostics, StepStats,
-    ToeOffRule,
+    BasisKind, MpcConfig, PeriodEnd, PeriodKind, PlanDiagnostics, StepStats, ToeOffRule,
 };
 use crate::plant::PlantState;
 use crate::run::{self, Inputs, Prepared};
@@ -183,6 +182,24 @@ fn single_support_only() -> CycleSettings {
         first_period: 1,
         periods: Some(1),
     }
+}
+
+/// The first Table 4.1 pelvis position (in the table's order) that admits a toe-off pose for
+/// `prepared`'s model, as a single-support start state (for derivative checks and benchmarks).
+pub fn first_table_4_1_toe_off(prepared: &Prepared) -> Option<PlantState> {
+    let bands = normative::angle_bands(AngleSource::Winter);
+    let (step, speed) = TABLE_4_1_STEP_SPEED;
+    TABLE_4_1.iter().find_map(|&pelvis| {
+        cycle::toe_off_state(
+            &prepared.plant,
+            bands,
+            &prepared.clinical,
+            step,
+            pelvis,
+            speed,
+            prepared.targets.cycle_time_s(),
+        )
+    })
 }
 
 /// The end state of DS1 simulated from the standard initial state (for the SS studies).
@@ -425,39 +442,13 @@ pub fn cases(kind: StudyKind, base: &MpcConfig) -> Result<Vec<Case>, InputError>
 fn open_loop(case: &Case) -> (StepStats, Option<PlanDiagnostics>) {
     let p = &case.prepared;
     let (kind, lead) = cycle::CYCLE[case.settings.first_period % 4];
-    let nominal_cycle = p.targets.cycle_time_s();
-    let nominal = match kind {
-        PeriodKind::DoubleSupport => cycle::DOUBLE_SUPPORT_FRACTION * nominal_cycle,
-        PeriodKind::SingleSupport => (0.5 - cycle::DOUBLE_SUPPORT_FRACTION) * nominal_cycle,
-    };
-    let mass = run::total_mass(&p.plant);
-    let config = &p.inputs.config;
-    let setup = cycle::period_setup(
+    let mut controller = cycle::period_controller(
         &p.plant,
-        config,
+        &p.inputs.config,
         &p.targets,
         &case.initial,
         kind,
         lead,
-        nominal,
-        mass,
-    );
-    let roles = match kind {
-        PeriodKind::SingleSupport => crate::mpc::JointRoles::single_support(lead, &config.pd),
-        PeriodKind::DoubleSupport => crate::mpc::JointRoles::double_support(
-            lead,
-            &config.pd,
-            config.mpc.double_support_joints,
-        ),
-    };
-    let base = crate::mpc::base::base_torques(kind, lead, &roles, case.initial.t, nominal, mass);
-    let mut controller = PeriodController::new(
-        &p.plant,
-        setup,
-        config,
-        base,
-        case.initial.t + nominal,
-        &case.initial,
     );
     controller.open_loop(&case.initial)
 }
