@@ -471,194 +471,57 @@ impl MpcConfig {
     }
 
     fn validate(&self, ctx: &SourceContext) -> Result<(), InputError> {
-        for (field, value) in [
-            (
-                "costs.single_support.forward_velocity",
-                self.costs.single_support.forward_velocity,
-            ),
-            (
-                "costs.single_support.end_posture",
-                self.costs.single_support.end_posture,
-            ),
-            (
-                "costs.single_support.duration",
-                self.costs.single_support.duration,
-            ),
-            (
-                "costs.double_support.end_posture",
-                self.costs.double_support.end_posture,
-            ),
-        ] {
-            check_range(ctx, field, value, 0.0, 1e9, "")?;
-        }
-        let m = &self.mpc;
-        check_range(
-            ctx,
-            "mpc.internal_step_s",
-            m.internal_step_s,
-            1e-4,
-            0.05,
-            "s",
-        )?;
-        check_range(
-            ctx,
-            "mpc.control_window_s",
-            m.control_window_s,
-            m.internal_step_s,
-            0.2,
-            "s",
-        )?;
-        check_range(
-            ctx,
-            "mpc.basis_functions",
-            m.basis_functions as f64,
-            4.0,
-            40.0,
-            "",
-        )?;
-        check_range(
-            ctx,
-            "mpc.laguerre_scaling",
-            m.laguerre_scaling,
-            0.0,
-            0.999,
-            "",
-        )?;
-        check_range(
-            ctx,
-            "mpc.max_duration_factor",
-            m.max_duration_factor,
-            1.0,
-            5.0,
-            "",
-        )?;
-        check_range(
-            ctx,
-            "mpc.min_horizon_s",
-            m.min_horizon_s,
-            m.internal_step_s,
-            0.5,
-            "s",
-        )?;
-        check_range(
-            ctx,
-            "mpc.first_step_iterations",
-            m.first_step_iterations as f64,
-            1.0,
-            1000.0,
-            "",
-        )?;
-        check_range(
-            ctx,
-            "mpc.step_iterations",
-            m.step_iterations as f64,
-            1.0,
-            1000.0,
-            "",
-        )?;
-        check_range(
-            ctx,
-            "mpc.recovery_iterations",
-            m.recovery_iterations as f64,
-            0.0,
-            1000.0,
-            "",
-        )?;
-        check_range(
-            ctx,
-            "mpc.recovery_solves",
-            m.recovery_solves as f64,
-            0.0,
-            100.0,
-            "",
-        )?;
-        check_range(
-            ctx,
-            "constraints.min_step_fraction",
-            self.constraints.min_step_fraction,
-            0.0,
-            1.0,
-            "",
-        )?;
-        check_range(
-            ctx,
-            "mpc.initial_coefficient_nm",
-            m.initial_coefficient_nm,
-            -1e4,
-            1e4,
-            "N·m",
-        )?;
-        check_range(
-            ctx,
-            "mpc.step_wall_time_s",
-            m.step_wall_time_s,
-            1e-3,
-            600.0,
-            "s",
-        )?;
-        let p = &self.pd;
-        check_range(
-            ctx,
-            "pd.hat_kp_nm_per_rad",
-            p.hat_kp_nm_per_rad,
-            0.0,
-            1e5,
-            "N*m/rad",
-        )?;
-        check_range(
-            ctx,
-            "pd.hat_kd_nms_per_rad",
-            p.hat_kd_nms_per_rad,
-            0.0,
-            1e4,
-            "N*m*s/rad",
-        )?;
-        check_range(
-            ctx,
-            "pd.hat_target_deg",
-            p.hat_target_deg,
-            -45.0,
-            45.0,
-            "deg",
-        )?;
-        check_range(
-            ctx,
-            "pd.knee_kp_nm_per_rad",
-            p.knee_kp_nm_per_rad,
-            0.0,
-            1e5,
-            "N*m/rad",
-        )?;
-        check_range(
-            ctx,
-            "pd.knee_kd_nms_per_rad",
-            p.knee_kd_nms_per_rad,
-            0.0,
-            1e4,
-            "N*m*s/rad",
-        )?;
-        check_range(
-            ctx,
-            "pd.knee_flexion_target_deg",
-            p.knee_flexion_target_deg,
-            -10.0,
-            90.0,
-            "deg",
-        )?;
-        let s = &self.costs.single_support;
-        let d = &self.costs.double_support;
-        for (field, v) in [
-            ("costs.single_support.step_length", s.step_length),
-            ("costs.single_support.effort", s.effort),
-            ("costs.single_support.com_work", s.com_work),
-            ("costs.single_support.fatigue", s.fatigue),
-            ("costs.double_support.forward_velocity", d.forward_velocity),
-            ("costs.double_support.upward_velocity", d.upward_velocity),
-            ("costs.double_support.effort", d.effort),
-            ("costs.double_support.com_work", d.com_work),
-            ("costs.double_support.fatigue", d.fatigue),
-        ] {
-            check_range(ctx, field, v, 0.0, 1e9, "")?;
+        let (m, p, c) = (&self.mpc, &self.pd, &self.constraints);
+        let (s, d) = (&self.costs.single_support, &self.costs.double_support);
+        // (field, value, lowest, highest, unit), checked in this order.
+        #[rustfmt::skip]
+        let ranges: [(&str, f64, f64, f64, &str); 43] = [
+            ("mpc.internal_step_s", m.internal_step_s, 1e-4, 0.05, "s"),
+            ("mpc.control_window_s", m.control_window_s, m.internal_step_s, 0.2, "s"),
+            ("mpc.basis_functions", m.basis_functions as f64, 4.0, 40.0, ""),
+            ("mpc.laguerre_scaling", m.laguerre_scaling, 0.0, 0.999, ""),
+            ("mpc.max_duration_factor", m.max_duration_factor, 1.0, 5.0, ""),
+            ("mpc.min_horizon_s", m.min_horizon_s, m.internal_step_s, 0.5, "s"),
+            ("mpc.first_step_iterations", m.first_step_iterations as f64, 1.0, 1000.0, ""),
+            ("mpc.step_iterations", m.step_iterations as f64, 1.0, 1000.0, ""),
+            ("mpc.recovery_iterations", m.recovery_iterations as f64, 0.0, 1000.0, ""),
+            ("mpc.recovery_solves", m.recovery_solves as f64, 0.0, 100.0, ""),
+            ("mpc.initial_coefficient_nm", m.initial_coefficient_nm, -1e4, 1e4, "N·m"),
+            ("mpc.step_wall_time_s", m.step_wall_time_s, 1e-3, 600.0, "s"),
+            ("pd.hat_kp_nm_per_rad", p.hat_kp_nm_per_rad, 0.0, 1e5, "N*m/rad"),
+            ("pd.hat_kd_nms_per_rad", p.hat_kd_nms_per_rad, 0.0, 1e4, "N*m*s/rad"),
+            ("pd.hat_target_deg", p.hat_target_deg, -45.0, 45.0, "deg"),
+            ("pd.knee_kp_nm_per_rad", p.knee_kp_nm_per_rad, 0.0, 1e5, "N*m/rad"),
+            ("pd.knee_kd_nms_per_rad", p.knee_kd_nms_per_rad, 0.0, 1e4, "N*m*s/rad"),
+            ("pd.knee_flexion_target_deg", p.knee_flexion_target_deg, -10.0, 90.0, "deg"),
+            ("costs.single_support.step_length", s.step_length, 0.0, 1e9, ""),
+            ("costs.single_support.forward_velocity", s.forward_velocity, 0.0, 1e9, ""),
+            ("costs.single_support.duration", s.duration, 0.0, 1e9, ""),
+            ("costs.single_support.effort", s.effort, 0.0, 1e9, ""),
+            ("costs.single_support.com_work", s.com_work, 0.0, 1e9, ""),
+            ("costs.single_support.fatigue", s.fatigue, 0.0, 1e9, ""),
+            ("costs.single_support.end_posture", s.end_posture, 0.0, 1e9, ""),
+            ("costs.double_support.forward_velocity", d.forward_velocity, 0.0, 1e9, ""),
+            ("costs.double_support.upward_velocity", d.upward_velocity, 0.0, 1e9, ""),
+            ("costs.double_support.effort", d.effort, 0.0, 1e9, ""),
+            ("costs.double_support.com_work", d.com_work, 0.0, 1e9, ""),
+            ("costs.double_support.fatigue", d.fatigue, 0.0, 1e9, ""),
+            ("costs.double_support.end_posture", d.end_posture, 0.0, 1e9, ""),
+            ("constraints.toe_height_at_heel_strike_m", c.toe_height_at_heel_strike_m, 0.0, 0.2, "m"),
+            ("constraints.toe_clearance_m", c.toe_clearance_m, 0.0, 0.2, "m"),
+            ("constraints.heel_clearance_m", c.heel_clearance_m, 0.0, 0.2, "m"),
+            ("constraints.clearance_ramp_s", c.clearance_ramp_s, 0.0, 0.3, "s"),
+            ("constraints.min_normal_force_n", c.min_normal_force_n, 0.0, 500.0, "N"),
+            ("constraints.friction_coefficient", c.friction_coefficient, 0.05, 3.0, ""),
+            ("constraints.path_node_stride", c.path_node_stride as f64, 1.0, 50.0, ""),
+            ("constraints.heel_strike_speed_mps", c.heel_strike_speed_mps, 0.0, 5.0, "m/s"),
+            ("constraints.limit_node_stride", c.limit_node_stride as f64, 1.0, 100.0, ""),
+            ("constraints.ground_tolerance_m", c.ground_tolerance_m, 0.0, 0.02, "m"),
+            ("constraints.min_step_fraction", c.min_step_fraction, 0.0, 1.0, ""),
+            ("targets.upward_velocity_mps", self.targets.upward_velocity_mps, -1.0, 1.0, "m/s"),
+        ];
+        for (field, value, lowest, highest, unit) in ranges {
+            check_range(ctx, field, value, lowest, highest, unit)?;
         }
         if s.step_length + s.effort + s.com_work + s.fatigue == 0.0
             && !self.constraints.step_length_equality
@@ -676,87 +539,6 @@ impl MpcConfig {
                 .value("every weight 0")
                 .allowed("at least one positive weight"));
         }
-        let c = &self.constraints;
-        check_range(
-            ctx,
-            "constraints.toe_height_at_heel_strike_m",
-            c.toe_height_at_heel_strike_m,
-            0.0,
-            0.2,
-            "m",
-        )?;
-        check_range(
-            ctx,
-            "constraints.toe_clearance_m",
-            c.toe_clearance_m,
-            0.0,
-            0.2,
-            "m",
-        )?;
-        check_range(
-            ctx,
-            "constraints.heel_clearance_m",
-            c.heel_clearance_m,
-            0.0,
-            0.2,
-            "m",
-        )?;
-        check_range(
-            ctx,
-            "constraints.clearance_ramp_s",
-            c.clearance_ramp_s,
-            0.0,
-            0.3,
-            "s",
-        )?;
-        check_range(
-            ctx,
-            "constraints.min_normal_force_n",
-            c.min_normal_force_n,
-            0.0,
-            500.0,
-            "N",
-        )?;
-        check_range(
-            ctx,
-            "constraints.friction_coefficient",
-            c.friction_coefficient,
-            0.05,
-            3.0,
-            "",
-        )?;
-        check_range(
-            ctx,
-            "constraints.path_node_stride",
-            c.path_node_stride as f64,
-            1.0,
-            50.0,
-            "",
-        )?;
-        check_range(
-            ctx,
-            "constraints.heel_strike_speed_mps",
-            c.heel_strike_speed_mps,
-            0.0,
-            5.0,
-            "m/s",
-        )?;
-        check_range(
-            ctx,
-            "constraints.limit_node_stride",
-            c.limit_node_stride as f64,
-            1.0,
-            100.0,
-            "",
-        )?;
-        check_range(
-            ctx,
-            "constraints.ground_tolerance_m",
-            c.ground_tolerance_m,
-            0.0,
-            0.02,
-            "m",
-        )?;
         let t = &self.targets;
         if let Some(v) = t.step_length_m {
             check_range(ctx, "targets.step_length_m", v, 0.2, 1.5, "m")?;
@@ -764,14 +546,6 @@ impl MpcConfig {
         if let Some(v) = t.speed_mps {
             check_range(ctx, "targets.speed_mps", v, 0.3, 3.0, "m/s")?;
         }
-        check_range(
-            ctx,
-            "targets.upward_velocity_mps",
-            t.upward_velocity_mps,
-            -1.0,
-            1.0,
-            "m/s",
-        )?;
         Ok(())
     }
 }
