@@ -444,7 +444,7 @@ pub fn period_setup(
     };
     let ground_y = match kind {
         PeriodKind::DoubleSupport => points[heel(lead)][1].min(0.0),
-        PeriodKind::SingleSupport => points[heel(lead)][1].min(0.0),
+        PeriodKind::SingleSupport => 0.0,
     };
     let joint_ranges = std::array::from_fn(|j| plant.actuation.joint(j).normal_range_rad);
     PeriodSetup {

@@ -736,6 +736,19 @@ impl<'a> PeriodController<'a> {
             if std::env::var_os("GAITMPC_DEBUG_SQP").is_some() {
                 debug_sqp(&mut problem, &z0, &result, t0, origin);
             }
+            if std::env::var_os("GAITMPC_DEBUG_PLAN").is_some() && !result.x.is_empty() {
+                if let Ok(d) = problem.diagnostics(&result.x) {
+                    let x = &problem.rollout.states[problem.rollout.nodes() - 1];
+                    eprintln!(
+                        "plan t={t0:.3} {:?} viol {:.1e} T {:.3} step {:?} vx {:.3}",
+                        s.status,
+                        s.constraint_violation,
+                        d.end_time_s,
+                        d.terminal.map(|t| (t.step_length_m, t.heel_height_m)),
+                        x[crate::model::NQ]
+                    );
+                }
+            }
             if std::env::var_os("GAITMPC_DEBUG_LINE").is_some() {
                 debug_line(&mut problem, &result);
             }

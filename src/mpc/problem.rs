@@ -182,15 +182,11 @@ pub struct PlanDiagnostics {
 enum RowSpec {
     /// `y_point(t_node) − ground = 0` (heel strike; lead toe down).
     HeightAt { node: usize, point: usize },
-    /// `x_heel − x_stance_heel − step length = 0`.
-    StepLength { node: usize, point: usize },
+    /// `x_swing heel − x_stance heel − step length = 0`, both heels at `t_node`.
+    StepLength { node: usize },
     /// The swing heel at least `fraction` of the step-length target ahead of the stance heel:
-    /// fraction·L − (x − x_stance heel) ≤ 0 (m).
-    MinStepLength {
-        node: usize,
-        point: usize,
-        fraction: f64,
-    },
+    /// fraction·L − (x_swing heel − x_stance heel) ≤ 0 (m).
+    MinStepLength { node: usize, fraction: f64 },
     /// `Σ λ_rows − target = 0`.
     Force {
         node: usize,
@@ -360,7 +356,17 @@ impl<'a> MpcProblem<'a> {
         let earliest = t0 + 0.5 * SEGMENT_MARGIN_S + step;
         let latest = end_time_guess - SEGMENT_MARGIN_S - step;
         let planned_switch = match setup.kind {
-            PeriodKind::SingleSupport if !config.mpc.single_support_switches => None,
+            // Without single-support switches the stance heel-off is not predicted, but a
+            // stance foot still on its heel (a short double support) must come flat: the
+            // prediction pivoting on the heel alone falls over.
+            PeriodKind::SingleSupport if !config.mpc.single_support_switches => {
+                match model.topology() {
+                    Topology::SingleSupportLeftHeel | Topology::SingleSupportRightHeel => {
+                        next_segment(model.topology())
+                    }
+                    _ => None,
+                }
+            }
             PeriodKind::DoubleSupport if !config.mpc.double_support_switches => None,
             PeriodKind::DoubleSupport
                 if config.constraints.toe_off_rule == ToeOffRule::LagToeUnloaded =>
@@ -550,15 +556,11 @@ impl<'a> MpcProblem<'a> {
                     point: heel(swing),
                 });
                 if c.step_length_equality {
-                    eq.push(RowSpec::StepLength {
-                        node: last,
-                        point: heel(swing),
-                    });
+                    eq.push(RowSpec::StepLength { node: last });
                 }
                 if c.min_step_fraction > 0.0 {
                     ineq.push(RowSpec::MinStepLength {
                         node: last,
-                        point: heel(swing),
                         fraction: c.min_step_fraction,
                     });
                 }
@@ -801,7 +803,7 @@ impl<'a> MpcProblem<'a> {
             );
             let singular = m.singular_values();
             TerminalDiagnostics {
-                step_length_m: points[heel(swing)][0] - self.setup.stance_heel_x,
+                step_length_m: self.heel_gap(last, false).value,
                 heel_height_m: points[heel(swing)][1] - self.setup.ground_y,
                 sensitivity_singular_values: [
                     singular[0].max(singular[1]),
@@ -921,6 +923,24 @@ impl<'a> MpcProblem<'a> {
         g
     }
 
+    /// The step length at node `k` as the run's metrics measure it (DESIGN.md): the swing
+    /// heel's x minus the stance heel's x, both at `t_k` (m). The stance heel moves once the
+    /// stance foot rolls onto its toe; measuring against its position at the period's start
+    /// would overstate the step by the roll (1–3 cm at heel strike).
+    fn heel_gap(&self, k: usize, derivatives: bool) -> Row {
+        let swing = other(self.setup.lead);
+        let (p, j) = self.points(k);
+        let mut gradient = self.q_gradient(k, &j[2 * heel(swing)], derivatives);
+        if derivatives {
+            let stance = self.q_gradient(k, &j[2 * heel(self.setup.lead)], derivatives);
+            gradient.iter_mut().zip(&stance).for_each(|(g, s)| *g -= s);
+        }
+        Row {
+            value: p[heel(swing)][0] - p[heel(self.setup.lead)][0],
+            gradient,
+        }
+    }
+
     fn state_gradient(&self, k: usize, i: usize, derivatives: bool) -> Vec<f64> {
         if derivatives {
             self.rollout.dstate(k, i).to_vec()
@@ -1019,15 +1039,10 @@ impl<'a> MpcProblem<'a> {
         };
         let end_time = self.rollout.times[last];
         // ---- targets ----
-        let (points_end, jac_end) = self.points(last);
         match setup.kind {
             PeriodKind::SingleSupport => {
-                let swing = other(setup.lead);
-                let hx = points_end[heel(swing)][0];
-                let r = Row {
-                    value: hx - setup.stance_heel_x - setup.step_length,
-                    gradient: self.q_gradient(last, &jac_end[2 * heel(swing)], derivatives),
-                };
+                let mut r = self.heel_gap(last, derivatives);
+                r.value -= setup.step_length;
                 least_squares(
                     weights.single_support.step_length,
                     &r,
@@ -1304,24 +1319,16 @@ impl<'a> MpcProblem<'a> {
                     gradient: self.q_gradient(*node, &j[2 * point + 1], derivatives),
                 }
             }
-            RowSpec::StepLength { node, point } => {
-                let (p, j) = points(*node);
-                Row {
-                    value: p[*point][0] - setup.stance_heel_x - setup.step_length,
-                    gradient: self.q_gradient(*node, &j[2 * point], derivatives),
-                }
+            RowSpec::StepLength { node } => {
+                let mut r = self.heel_gap(*node, derivatives);
+                r.value -= setup.step_length;
+                r
             }
-            RowSpec::MinStepLength {
-                node,
-                point,
-                fraction,
-            } => {
-                let (p, j) = points(*node);
-                let mut gradient = self.q_gradient(*node, &j[2 * point], derivatives);
-                gradient.iter_mut().for_each(|g| *g = -*g);
+            RowSpec::MinStepLength { node, fraction } => {
+                let gap = self.heel_gap(*node, derivatives);
                 Row {
-                    value: fraction * setup.step_length - (p[*point][0] - setup.stance_heel_x),
-                    gradient,
+                    value: fraction * setup.step_length - gap.value,
+                    gradient: gap.gradient.iter().map(|g| -g).collect(),
                 }
             }
             RowSpec::Force { node, rows, target } => {
