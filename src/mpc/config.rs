@@ -48,6 +48,19 @@ pub enum ToeOffRule {
     LagToeUnloadedLeadToeDown,
 }
 
+/// Whose velocity the velocity targets (double support at toe-off, single support at heel
+/// strike) measure.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocityReference {
+    /// The pelvis (the thesis's and Sun's target).
+    #[default]
+    Pelvis,
+    /// The whole-body centre of mass: the pelvis alone can meet its target by whipping the
+    /// legs while the body slows down.
+    CenterOfMass,
+}
+
 /// The MPC loop and its numerical method.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -201,6 +214,9 @@ pub struct Costs {
     pub single_support: SingleSupportCosts,
     /// Double support.
     pub double_support: DoubleSupportCosts,
+    /// Whose velocity the forward- and upward-velocity targets measure.
+    #[serde(default)]
+    pub velocity_reference: VelocityReference,
 }
 
 /// Constraints of the MPC problems.
@@ -338,6 +354,7 @@ impl MpcConfig {
                     fatigue: 0.0,
                     end_posture: 0.0,
                 },
+                velocity_reference: VelocityReference::CenterOfMass,
             },
             constraints: ConstraintSettings {
                 toe_clearance_m: 0.01,
@@ -380,6 +397,7 @@ impl MpcConfig {
         c.costs.double_support.end_posture = 0.0;
         c.costs.double_support.effort = 0.0;
         c.costs.double_support.upward_velocity = 1.0e3;
+        c.costs.velocity_reference = VelocityReference::Pelvis;
         c.constraints.toe_off_rule = ToeOffRule::LagToeUnloaded;
         c.constraints.step_length_equality = true;
         c.constraints.heel_strike_speed_mps = 5.0;

@@ -31,7 +31,7 @@
 use crate::actuation::{JointVector, NJ, coordinate_of_joint};
 use crate::internal::{InternalModel, NX, State};
 use crate::model::{NQ, eom};
-use crate::mpc::config::{MpcConfig, ToeOffRule};
+use crate::mpc::config::{MpcConfig, ToeOffRule, VelocityReference};
 use crate::mpc::law::{ControlLaw, other};
 use crate::mpc::rollout::{Rollout, RolloutInput, SegmentInput};
 use crate::solver::{EvalLevel, EvaluationError, Nlp, NlpDims, NlpEval};
@@ -1070,11 +1070,8 @@ impl<'a> MpcProblem<'a> {
                     );
                 }
                 if weights.single_support.forward_velocity > 0.0 {
-                    let x = &self.rollout.states[last];
-                    let r = Row {
-                        value: x[NQ] - setup.forward_velocity,
-                        gradient: self.state_gradient(last, NQ, derivatives),
-                    };
+                    let mut r = self.reference_velocity(last, 0, derivatives);
+                    r.value -= setup.forward_velocity;
                     least_squares(
                         weights.single_support.forward_velocity,
                         &r,
@@ -1085,11 +1082,8 @@ impl<'a> MpcProblem<'a> {
                 }
             }
             PeriodKind::DoubleSupport => {
-                let x = &self.rollout.states[last];
-                let r = Row {
-                    value: x[NQ] - setup.forward_velocity,
-                    gradient: self.state_gradient(last, NQ, derivatives),
-                };
+                let mut r = self.reference_velocity(last, 0, derivatives);
+                r.value -= setup.forward_velocity;
                 least_squares(
                     weights.double_support.forward_velocity,
                     &r,
@@ -1097,10 +1091,8 @@ impl<'a> MpcProblem<'a> {
                     &mut gradient,
                     &mut hessian,
                 );
-                let r = Row {
-                    value: x[NQ + 1] - setup.upward_velocity,
-                    gradient: self.state_gradient(last, NQ + 1, derivatives),
-                };
+                let mut r = self.reference_velocity(last, 1, derivatives);
+                r.value -= setup.upward_velocity;
                 least_squares(
                     weights.double_support.upward_velocity,
                     &r,
@@ -1490,8 +1482,38 @@ impl<'a> MpcProblem<'a> {
         }
     }
 
-    /// The COM's energy m g y + ½ m |v|² at node k, with its gradient.
-    fn com_energy(&self, k: usize, derivatives: bool) -> Row {
+    /// The velocity the targets measure (`costs.velocity_reference`) at node k along `axis`
+    /// (0 forward, 1 upward), m/s: the pelvis's q̇ component, or the COM's v = J_com(q) q̇
+    /// with ∂v/∂q = ∂(J_com q̇)/∂q and ∂v/∂q̇ = J_com.
+    fn reference_velocity(&self, k: usize, axis: usize, derivatives: bool) -> Row {
+        if self.config.costs.velocity_reference == VelocityReference::Pelvis {
+            return Row {
+                value: self.rollout.states[k][NQ + axis],
+                gradient: self.state_gradient(k, NQ + axis, derivatives),
+            };
+        }
+        let (_, v, j, dv) = self.com_kinematics(k);
+        let mut gradient = Vec::new();
+        if derivatives {
+            gradient = vec![0.0; self.rollout.nz];
+            for i in 0..NX {
+                let r = if i < NQ { dv[axis][i] } else { j[axis][i - NQ] };
+                if r != 0.0 {
+                    for (gc, s) in gradient.iter_mut().zip(self.rollout.dstate(k, i)) {
+                        *gc += r * s;
+                    }
+                }
+            }
+        }
+        Row {
+            value: v[axis],
+            gradient,
+        }
+    }
+
+    /// COM position (m), velocity (m/s), Jacobian J_com and ∂(J_com q̇)/∂q at node k.
+    #[allow(clippy::type_complexity)]
+    fn com_kinematics(&self, k: usize) -> ([f64; 2], [f64; 2], [[f64; NQ]; 2], [[f64; NQ]; 2]) {
         let x = &self.rollout.states[k];
         let q: [f64; NQ] = std::array::from_fn(|i| x[i]);
         let qd: [f64; NQ] = std::array::from_fn(|i| x[NQ + i]);
@@ -1509,6 +1531,12 @@ impl<'a> MpcProblem<'a> {
             &mut jd,
             &mut dv,
         );
+        (p, v, j, dv)
+    }
+
+    /// The COM's energy m g y + ½ m |v|² at node k, with its gradient.
+    fn com_energy(&self, k: usize, derivatives: bool) -> Row {
+        let (p, v, j, dv) = self.com_kinematics(k);
         let m = self.setup.body_mass;
         let g = self.models[0].model().params.gravity;
         let value = m * g * p[1] + 0.5 * m * (v[0] * v[0] + v[1] * v[1]);
