@@ -380,6 +380,25 @@ impl Plant {
         self.points(&trig, q, &[0.0; NQ]).position
     }
 
+    /// Velocity of the whole-body centre of mass at (q, q̇) (m/s).
+    pub fn com_velocity(&self, q: &Vector, qd: &Vector) -> [f64; 2] {
+        let trig = eom::Trig::new(q);
+        let (mut com, mut com_velocity, mut jacobian, mut jdot, mut dvelocity) =
+            ([0.0; 2], [0.0; 2], [[0.0; NQ]; 2], [0.0; 2], [[0.0; NQ]; 2]);
+        eom::center_of_mass(
+            &self.model,
+            &trig,
+            q,
+            qd,
+            &mut com,
+            &mut com_velocity,
+            &mut jacobian,
+            &mut jdot,
+            &mut dvelocity,
+        );
+        com_velocity
+    }
+
     /// Everything worth recording at `state`.
     pub fn sample(&self, state: &PlantState, command: &dyn TorqueCommand) -> PlantSample {
         let (_, torques, contact_forces) =

@@ -3,7 +3,7 @@
 
 use gaitmpc::cycle::{self, DOUBLE_SUPPORT_FRACTION};
 use gaitmpc::evaluation::EventKind;
-use gaitmpc::mpc::{MpcConfig, PeriodEnd, PeriodKind};
+use gaitmpc::mpc::{MpcConfig, PeriodEnd, PeriodKind, VelocityReference};
 use gaitmpc::run::{self, Inputs, RunStatus};
 use gaitmpc::subject::{AngleSource, Side, normative};
 
@@ -15,10 +15,11 @@ fn prepared(subject: &str, config: MpcConfig) -> run::Prepared {
     run::prepare(inputs).expect("inputs resolve")
 }
 
-/// Subject 2, default configuration, one cycle: DS1 ends at right toe-off with the pelvis
-/// velocity within 5 % of the target; SS1 ends at right heel strike with the stride length within
-/// 5 %; the four events come in order; the state is continuous between periods; stance and
-/// double support in the normal ranges.
+/// Subject 2, default configuration, one cycle: DS1 ends at right toe-off with the COM's forward
+/// velocity (what the default targets) within 5 % of the target; SS1 ends at right heel strike
+/// with the step length within 2 % (issue 5) and both steps within 5 %; the four events come in
+/// order; the state is continuous between periods; stance and double support in the normal
+/// ranges.
 #[test]
 fn subject2_walks_a_full_cycle() {
     let prepared = prepared("subject2", MpcConfig::default_preset());
@@ -39,26 +40,34 @@ fn subject2_walks_a_full_cycle() {
         "state jump {}",
         outcome.result.max_state_jump
     );
-    // DS1: pelvis forward velocity at toe-off.
     let ds1 = &outcome.result.periods[0];
     assert_eq!(ds1.kind, PeriodKind::DoubleSupport);
-    let vx = ds1.end_state[9];
+    let end = &ds1.end_state;
+    let q: [f64; 9] = std::array::from_fn(|i| end[i]);
+    let qd: [f64; 9] = std::array::from_fn(|i| end[9 + i]);
+    let com_vx = prepared.plant.com_velocity(&q, &qd)[0];
     let target = prepared.targets.speed_mps;
     assert!(
-        (vx - target).abs() <= 0.05 * target,
-        "pelvis velocity at TO {vx} vs {target}"
+        (com_vx - target).abs() <= 0.05 * target,
+        "COM velocity at TO {com_vx} vs {target}"
     );
     let m = &outcome.strides[0];
     let step = prepared.targets.step_length_m;
-    // The stride (both steps) within 5 %. Each step is within 5 % too, but the right one only
-    // just (left 0.701 m, right 0.675 m = −4.9 % against 0.710 m; docs/mpc.md), too close to
-    // the bound for a test that must not depend on the last bits of floating point.
-    let stride = m.step_length_left_m + m.step_length_right_m;
+    // Measured 0.717 m (left) and 0.716 m (right, SS1) against 0.710 m.
     assert!(
-        (stride - 2.0 * step).abs() <= 0.05 * 2.0 * step,
-        "stride {stride} vs {}",
-        2.0 * step
+        (m.step_length_right_m - step).abs() <= 0.02 * step,
+        "SS1 step {} vs {step}",
+        m.step_length_right_m
     );
+    for (side, value) in [
+        ("right", m.step_length_right_m),
+        ("left", m.step_length_left_m),
+    ] {
+        assert!(
+            (value - step).abs() <= 0.05 * step,
+            "{side} step {value} vs {step}"
+        );
+    }
     for (side, value) in [("right", m.stance_pct_right), ("left", m.stance_pct_left)] {
         assert!((55.0..=65.0).contains(&value), "{side} stance {value} %");
     }
@@ -76,6 +85,38 @@ fn subject2_walks_a_full_cycle() {
     // The run folder's angle curves exist and span the cycle.
     let cycles = outcome.cycles.as_ref().expect("joint-angle cycles");
     assert_eq!(cycles.percent_gc.len(), 101);
+}
+
+/// With the thesis's (and Sun's) pelvis velocity as the double-support target, Subject 2's first
+/// double support ends at toe-off with the pelvis velocity within 5 % of the target (issue 5's
+/// acceptance; the default measures the COM instead, see docs/mpc.md).
+#[test]
+fn double_support_reaches_its_pelvis_velocity_target() {
+    let mut config = MpcConfig::default_preset();
+    config.costs.double_support.velocity_reference = VelocityReference::Pelvis;
+    let prepared = prepared("subject2", config);
+    let settings = cycle::CycleSettings {
+        strides: 1,
+        record_interval_s: 0.01,
+        first_period: 0,
+        periods: Some(1),
+    };
+    let result = cycle::simulate(
+        &prepared.plant,
+        &prepared.inputs.config,
+        &prepared.targets,
+        prepared.initial.clone(),
+        &settings,
+        &mut |_, _| {},
+    );
+    let ds1 = &result.periods[0];
+    assert!(matches!(ds1.end, PeriodEnd::Event { .. }), "{:?}", ds1.end);
+    let vx = ds1.end_state[9];
+    let target = prepared.targets.speed_mps;
+    assert!(
+        (vx - target).abs() <= 0.05 * target,
+        "pelvis velocity at TO {vx} vs {target}"
+    );
 }
 
 /// The thesis's configuration is runnable: its first double support reaches toe-off.

@@ -170,6 +170,9 @@ pub struct SingleSupportCosts {
     /// allows (not in the thesis; 0 in the faithful preset).
     #[serde(default)]
     pub forward_velocity: f64,
+    /// Whose velocity `forward_velocity` measures.
+    #[serde(default)]
+    pub velocity_reference: VelocityReference,
     /// (duration − nominal)² (1/s²), the nominal being 40 % of the cycle 2L/v that the step
     /// length and speed targets imply (not in the thesis; 0 in the faithful preset).
     #[serde(default)]
@@ -195,6 +198,9 @@ pub struct DoubleSupportCosts {
     pub forward_velocity: f64,
     /// Thesis target: (pelvis upward velocity at toe-off − target)² (s²/m²).
     pub upward_velocity: f64,
+    /// Whose velocity the two velocity targets measure.
+    #[serde(default)]
+    pub velocity_reference: VelocityReference,
     /// Dynamic effort, as in single support.
     pub effort: f64,
     /// Work on the COM, as in single support.
@@ -214,9 +220,6 @@ pub struct Costs {
     pub single_support: SingleSupportCosts,
     /// Double support.
     pub double_support: DoubleSupportCosts,
-    /// Whose velocity the forward- and upward-velocity targets measure.
-    #[serde(default)]
-    pub velocity_reference: VelocityReference,
 }
 
 /// Constraints of the MPC problems.
@@ -340,6 +343,7 @@ impl MpcConfig {
                 single_support: SingleSupportCosts {
                     step_length: 1.0e4,
                     forward_velocity: 1.0e3,
+                    velocity_reference: VelocityReference::CenterOfMass,
                     duration: 1.0e4,
                     effort: 1.0e-3,
                     com_work: 0.0,
@@ -349,12 +353,12 @@ impl MpcConfig {
                 double_support: DoubleSupportCosts {
                     forward_velocity: 1.0e3,
                     upward_velocity: 1.0e3,
+                    velocity_reference: VelocityReference::CenterOfMass,
                     effort: 1.0e-3,
                     com_work: 0.0,
                     fatigue: 0.0,
                     end_posture: 0.0,
                 },
-                velocity_reference: VelocityReference::CenterOfMass,
             },
             constraints: ConstraintSettings {
                 toe_clearance_m: 0.01,
@@ -397,7 +401,8 @@ impl MpcConfig {
         c.costs.double_support.end_posture = 0.0;
         c.costs.double_support.effort = 0.0;
         c.costs.double_support.upward_velocity = 1.0e3;
-        c.costs.velocity_reference = VelocityReference::Pelvis;
+        c.costs.single_support.velocity_reference = VelocityReference::Pelvis;
+        c.costs.double_support.velocity_reference = VelocityReference::Pelvis;
         c.constraints.toe_off_rule = ToeOffRule::LagToeUnloaded;
         c.constraints.step_length_equality = true;
         c.constraints.heel_strike_speed_mps = 5.0;

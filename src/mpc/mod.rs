@@ -23,7 +23,9 @@ pub mod law;
 pub mod problem;
 pub mod rollout;
 
-pub use config::{BasisKind, DoubleSupportJoints, MpcConfig, PdSettings, ToeOffRule};
+pub use config::{
+    BasisKind, DoubleSupportJoints, MpcConfig, PdSettings, ToeOffRule, VelocityReference,
+};
 pub use law::{ControlLaw, JointRoles, LawCommand, Plan};
 pub use problem::{MpcProblem, PeriodKind, PeriodSetup, PlanDiagnostics, TerminalDiagnostics};
 

@@ -1482,11 +1482,15 @@ impl<'a> MpcProblem<'a> {
         }
     }
 
-    /// The velocity the targets measure (`costs.velocity_reference`) at node k along `axis`
+    /// The velocity the period's targets measure (`velocity_reference`) at node k along `axis`
     /// (0 forward, 1 upward), m/s: the pelvis's q̇ component, or the COM's v = J_com(q) q̇
     /// with ∂v/∂q = ∂(J_com q̇)/∂q and ∂v/∂q̇ = J_com.
     fn reference_velocity(&self, k: usize, axis: usize, derivatives: bool) -> Row {
-        if self.config.costs.velocity_reference == VelocityReference::Pelvis {
+        let reference = match self.setup.kind {
+            PeriodKind::SingleSupport => self.config.costs.single_support.velocity_reference,
+            PeriodKind::DoubleSupport => self.config.costs.double_support.velocity_reference,
+        };
+        if reference == VelocityReference::Pelvis {
             return Row {
                 value: self.rollout.states[k][NQ + axis],
                 gradient: self.state_gradient(k, NQ + axis, derivatives),
