@@ -442,6 +442,8 @@ pub fn period_setup(
         Side::Right => 0,
         Side::Left => 2,
     };
+    // The plant registers heel strike when the swing heel crosses y = 0; the sunk stance
+    // heel's level would put the planned strike a few mm (7 ms) late.
     let ground_y = match kind {
         PeriodKind::DoubleSupport => points[heel(lead)][1].min(0.0),
         PeriodKind::SingleSupport => 0.0,
@@ -459,7 +461,6 @@ pub fn period_setup(
         torque_limits: plant.actuation.torque_limits(),
         joint_ranges,
         ground_y,
-        stance_heel_x: points[heel(lead)][0],
         // Heel-off of the foot that rolls over: in normal gait at about 35 % GC, 60 % into
         // single support (Perry & Burnfield 2010, terminal stance); in double support the lag
         // heel is off already or leaves at once.

@@ -738,18 +738,8 @@ impl<'a> PeriodController<'a> {
             if std::env::var_os("GAITMPC_DEBUG_SQP").is_some() {
                 debug_sqp(&mut problem, &z0, &result, t0, origin);
             }
-            if std::env::var_os("GAITMPC_DEBUG_PLAN").is_some() && !result.x.is_empty() {
-                if let Ok(d) = problem.diagnostics(&result.x) {
-                    let x = &problem.rollout.states[problem.rollout.nodes() - 1];
-                    eprintln!(
-                        "plan t={t0:.3} {:?} viol {:.1e} T {:.3} step {:?} vx {:.3}",
-                        s.status,
-                        s.constraint_violation,
-                        d.end_time_s,
-                        d.terminal.map(|t| (t.step_length_m, t.heel_height_m)),
-                        x[crate::model::NQ]
-                    );
-                }
+            if std::env::var_os("GAITMPC_DEBUG_PLAN").is_some() {
+                debug_plan(&mut problem, &result, t0);
             }
             if std::env::var_os("GAITMPC_DEBUG_LINE").is_some() {
                 debug_line(&mut problem, &result);
@@ -880,6 +870,25 @@ fn debug_sqp(
             h.qp_solves,
             h.qp_iterations,
             h.qp_status
+        );
+    }
+}
+
+/// Debug trace of a solve's plan (`GAITMPC_DEBUG_PLAN`): status, planned end, terminal step
+/// length and heel height (single support) and forward velocity at the end.
+fn debug_plan(problem: &mut MpcProblem, result: &crate::solver::SqpResult, t0: f64) {
+    if result.x.is_empty() {
+        return;
+    }
+    if let Ok(d) = problem.diagnostics(&result.x) {
+        let x = &problem.rollout.states[problem.rollout.nodes() - 1];
+        eprintln!(
+            "plan t={t0:.3} {:?} viol {:.1e} T {:.3} step, heel {:?} pelvis vx {:.3}",
+            result.stats.status,
+            result.stats.constraint_violation,
+            d.end_time_s,
+            d.terminal.map(|t| (t.step_length_m, t.heel_height_m)),
+            x[crate::model::NQ]
         );
     }
 }

@@ -70,10 +70,11 @@ pub struct PeriodSetup {
     pub torque_limits: JointVector,
     /// Normal joint ranges [lo, hi] (rad, model convention).
     pub joint_ranges: [[f64; 2]; NJ],
-    /// Ground height (m): the level of the pinned points.
+    /// Ground height (m) of the period's end conditions and clearances: in double support the
+    /// loaded lead heel's level (it sinks a few mm into the compliant ground; the lead toe
+    /// comes down to it), in single support the plant's ground, 0, where the swing heel's
+    /// contact begins.
     pub ground_y: f64,
-    /// Stance heel x (single support, m), for the step length.
-    pub stance_heel_x: f64,
     /// Guess of the rolling foot's heel-off time (s), used when it is flat.
     pub heel_off_guess: f64,
     /// The period's nominal duration (s): 10 % (DS) or 40 % (SS) of the cycle 2L/v.

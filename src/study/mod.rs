@@ -21,6 +21,7 @@ use crate::cycle::{self, CycleSettings};
 use crate::evaluation::GaitEvent;
 use crate::mpc::{
     BasisKind, MpcConfig, PeriodEnd, PeriodKind, PlanDiagnostics, StepStats, ToeOffRule,
+    VelocityReference,
 };
 use crate::plant::PlantState;
 use crate::run::{self, Inputs, Prepared};
@@ -366,6 +367,12 @@ pub fn cases(kind: StudyKind, base: &MpcConfig) -> Result<Vec<Case>, InputError>
                             c.com_work = work;
                             c.effort = effort;
                             c.end_posture = 0.0;
+                            if periods == "ds1" {
+                                // The thesis's targets measure the pelvis; the full cycles keep
+                                // the configured reference.
+                                c.velocity_reference = VelocityReference::Pelvis;
+                            }
+                            let reference = format!("{:?}", c.velocity_reference);
                             let label = config.configuration.clone();
                             let prepared = load(subject, "normal", config)?;
                             let initial = prepared.initial.clone();
@@ -377,6 +384,7 @@ pub fn cases(kind: StudyKind, base: &MpcConfig) -> Result<Vec<Case>, InputError>
                                     ("periods".into(), periods.into()),
                                     ("toe_off_rule".into(), rule_name.into()),
                                     ("target".into(), name.into()),
+                                    ("velocity_reference".into(), reference),
                                 ],
                                 prepared,
                                 initial,
