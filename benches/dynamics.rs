@@ -9,28 +9,9 @@ fn subject_model() -> eom::Model {
     gaitmpc::model::reference_model()
 }
 
-/// A ring of varied states so that no two consecutive calls see the same input.
-fn states() -> Vec<([f64; NQ], [f64; NQ], [f64; NQ])> {
-    let mut seed = 0x2545_F491_4F6C_DD1Du64;
-    let mut next = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
-    (0..64)
-        .map(|_| {
-            let q = std::array::from_fn(|i| if i == 1 { 0.95 + 0.1 * next() } else { next() });
-            let qd = std::array::from_fn(|_| 4.0 * next());
-            let tau = std::array::from_fn(|i| if i < 3 { 0.0 } else { 100.0 * next() });
-            (q, qd, tau)
-        })
-        .collect()
-}
-
 fn bench(c: &mut Criterion) {
     let model = subject_model();
-    let states = states();
+    let states = gaitmpc::model::benchmark_states(0.5);
     assert_eq!(states.len(), 64);
     let mut i = 0;
     let mut next = || {

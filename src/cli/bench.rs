@@ -88,30 +88,6 @@ fn time(name: &'static str, batches: usize, calls: usize, mut f: impl FnMut(usiz
     }
 }
 
-fn states() -> Vec<([f64; NQ], [f64; NQ], [f64; NQ])> {
-    let mut seed = 0x2545_F491_4F6C_DD1Du64;
-    let mut next = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
-    (0..64)
-        .map(|_| {
-            let q = std::array::from_fn(|i| {
-                if i == 1 {
-                    0.95 + 0.1 * next()
-                } else {
-                    0.5 * next()
-                }
-            });
-            let qd = std::array::from_fn(|_| 2.0 * next());
-            let tau = std::array::from_fn(|i| if i < 3 { 0.0 } else { 50.0 * next() });
-            (q, qd, tau)
-        })
-        .collect()
-}
-
 fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
@@ -128,7 +104,7 @@ fn machine() -> String {
 /// Runs `gait bench`.
 pub fn run(args: &BenchArgs) -> Result<ExitCode, CliError> {
     let model = gaitmpc::model::reference_model();
-    let states = states();
+    let states = gaitmpc::model::benchmark_states(0.25);
     let mut measurements = Vec::new();
     measurements.push(time("mass_matrix_and_bias", 31, 20_000, |i| {
         let (q, qd, _) = &states[i & 63];

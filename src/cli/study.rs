@@ -88,7 +88,11 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
     let outcomes = study::run_cases(&cases, jobs, &|done, _| bar.set_position(done as u64));
     bar.finish_and_clear();
-    let summary = study::write(&out, kind, &outcomes)
+    let region = match kind {
+        StudyKind::Ic => Some(study::ic_region()?),
+        _ => None,
+    };
+    let summary = study::write(&out, kind, &outcomes, region.as_deref())
         .map_err(|e| CliError::Input(format!("{}: {e}", out.display())))?;
     print!("{summary}");
     println!("tables: {}", out.join("study.csv").display());

@@ -43,3 +43,32 @@ pub fn reference_model() -> eom::Model {
     )
     .expect("subject 2 resolves")
 }
+
+/// A ring of 64 seeded, varied inputs (q, q̇, τ) for benchmarks, so that no two consecutive
+/// calls see the same input: joint angles uniform in ±`scale` rad (pelvis height 0.95 ± 0.05 m),
+/// velocities in ±4·`scale` (m/s, rad/s), joint torques in ±100·`scale` N·m. The same seed
+/// gives the same ring in `gait bench` and the criterion benches.
+pub fn benchmark_states(scale: f64) -> Vec<(Vector, Vector, Vector)> {
+    let mut seed = 0x2545_F491_4F6C_DD1Du64;
+    // xorshift64: uniform in [−0.5, 0.5).
+    let mut next = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    (0..64)
+        .map(|_| {
+            let q = std::array::from_fn(|i| {
+                if i == 1 {
+                    0.95 + 0.1 * next()
+                } else {
+                    2.0 * scale * next()
+                }
+            });
+            let qd = std::array::from_fn(|_| 8.0 * scale * next());
+            let tau = std::array::from_fn(|i| if i < 3 { 0.0 } else { 200.0 * scale * next() });
+            (q, qd, tau)
+        })
+        .collect()
+}

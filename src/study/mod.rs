@@ -780,9 +780,18 @@ pub fn ic_region() -> Result<Vec<(f64, f64, bool)>, InputError> {
     Ok(out)
 }
 
+/// A feasible-region grid of [`ic_region`]: (pelvis x m, pelvis y m, feasible).
+pub type Region = [(f64, f64, bool)];
+
 /// Writes `study.csv`, `study.json` (the outcomes with timing, and the pairwise trajectory
-/// differences), `summary.md` and `plots/` into `dir`; returns the plain-text summary.
-pub fn write(dir: &Path, kind: StudyKind, outcomes: &[CaseOutcome]) -> std::io::Result<String> {
+/// differences), `summary.md` and `plots/` into `dir` (for `ic`, with `region` from
+/// [`ic_region`], also `region.csv` and the region plot); returns the plain-text summary.
+pub fn write(
+    dir: &Path,
+    kind: StudyKind,
+    outcomes: &[CaseOutcome],
+    region: Option<&Region>,
+) -> std::io::Result<String> {
     std::fs::create_dir_all(dir)?;
     std::fs::write(dir.join("study.csv"), table_csv(outcomes))?;
     let differences: Vec<(String, String, f64)> = outcomes
@@ -803,7 +812,7 @@ pub fn write(dir: &Path, kind: StudyKind, outcomes: &[CaseOutcome]) -> std::io::
         dir.join("study.json"),
         serde_json::to_string_pretty(&json).expect("serialisable") + "\n",
     )?;
-    let plots = write_plots(dir, kind, outcomes)?;
+    let plots = write_plots(dir, kind, outcomes, region)?;
     let summary = summary_text(kind, outcomes, &differences);
     std::fs::write(
         dir.join("summary.md"),
@@ -819,13 +828,13 @@ fn write_plots(
     dir: &Path,
     kind: StudyKind,
     outcomes: &[CaseOutcome],
+    region: Option<&Region>,
 ) -> std::io::Result<Vec<String>> {
     let plots = dir.join("plots");
     std::fs::create_dir_all(&plots)?;
     let failed = |e: crate::plots::PlotError| std::io::Error::other(e.to_string());
     let mut written = Vec::new();
-    if kind == StudyKind::Ic {
-        let region = ic_region().map_err(|e| std::io::Error::other(e.to_string()))?;
+    if let (StudyKind::Ic, Some(region)) = (kind, region) {
         let feasible: Vec<(f64, f64)> = region.iter().filter(|r| r.2).map(|r| (r.0, r.1)).collect();
         let mut labels: Vec<String> = Vec::new();
         let mut groups: Vec<Vec<(f64, f64)>> = Vec::new();
@@ -864,7 +873,7 @@ fn write_plots(
         .map_err(failed)?;
         written.push("plots/region.png".to_string());
         let mut csv = String::from("pelvis_x_m,pelvis_y_m,feasible\n");
-        for (x, y, f) in &region {
+        for (x, y, f) in region {
             let _ = writeln!(csv, "{x},{y},{f}");
         }
         std::fs::write(dir.join("region.csv"), csv)?;
