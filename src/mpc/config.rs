@@ -123,6 +123,12 @@ pub struct MpcSettings {
     /// (`gait study actuation`).
     #[serde(default)]
     pub initial_coefficient_nm: f64,
+    /// B-spline basis only: start each period's plan from the normal-gait joint moments
+    /// (`subjects/normative/`, scaled by body mass; the same fits as the base torques) sampled
+    /// at the control points, clamped to the torque limits, instead of the constant
+    /// `initial_coefficient_nm`. An initial guess only: the torque stays the plan's.
+    #[serde(default)]
+    pub initial_guess_normal_moments: bool,
 }
 
 fn recovery_iterations() -> usize {
@@ -328,6 +334,7 @@ impl MpcConfig {
                 recovery_iterations: 40,
                 recovery_solves: 6,
                 initial_coefficient_nm: 0.0,
+                initial_guess_normal_moments: true,
                 single_support_switches: false,
                 double_support_switches: true,
             },
@@ -394,6 +401,7 @@ impl MpcConfig {
         c.mpc.double_support_joints = DoubleSupportJoints::Thesis;
         c.mpc.recovery_iterations = 0;
         c.mpc.recovery_solves = 0;
+        c.mpc.initial_guess_normal_moments = false;
         c.costs.single_support.effort = 0.0;
         c.costs.single_support.forward_velocity = 0.0;
         c.costs.single_support.end_posture = 0.0;

@@ -251,16 +251,30 @@ impl<'a> PeriodController<'a> {
         let roles = JointRoles::of_period(setup.kind, setup.lead, config);
         let functions = config.mpc.basis_functions;
         let blocks = roles.mpc.len();
+        let mut coefficients = vec![config.mpc.initial_coefficient_nm; blocks * functions];
         let basis: Arc<dyn TorqueBasis> = match config.mpc.basis {
-            BasisKind::Bspline => Arc::new(
-                BSplineBasis::new(
+            BasisKind::Bspline => {
+                let splines = BSplineBasis::new(
                     setup.start_time,
                     setup.latest_end,
                     functions,
                     BSplineKnots::Clamped,
                 )
-                .expect("validated basis settings"),
-            ),
+                .expect("validated basis settings");
+                if config.mpc.initial_guess_normal_moments {
+                    // A cubic B-spline whose coefficients are a smooth function's values at
+                    // the Greville abscissae approximates that function to second order.
+                    for (b, &joint) in roles.mpc.iter().enumerate() {
+                        let limit = setup.torque_limits[joint];
+                        for i in 0..functions {
+                            let t = splines.greville(i).min(nominal_end);
+                            coefficients[b * functions + i] =
+                                base.eval(joint, t).0.clamp(-limit, limit);
+                        }
+                    }
+                }
+                Arc::new(splines)
+            }
             BasisKind::Laguerre => Arc::new(laguerre(
                 config,
                 state.t,
@@ -269,7 +283,7 @@ impl<'a> PeriodController<'a> {
         };
         let plan = Plan {
             basis,
-            coefficients: vec![config.mpc.initial_coefficient_nm; blocks * functions],
+            coefficients,
             end_time: nominal_end,
         };
         let base = if config.mpc.base_torques {
