@@ -1024,7 +1024,10 @@ fn finite_difference_errors(problem: &mut MpcProblem, z: &[f64]) -> Option<Vec<(
             let exact = base.jac_ineq[r * n + j];
             worst.push((
                 (fd - exact).abs() / (1.0 + fd.abs()),
-                format!("ineq row {r} col {j}: fd {fd:.6e} exact {exact:.6e}"),
+                format!(
+                    "ineq row {r} ({}) col {j}: fd {fd:.6e} exact {exact:.6e}",
+                    problem.inequality_description(r)
+                ),
             ));
         }
     }

@@ -1565,6 +1565,14 @@ impl<'a> MpcProblem<'a> {
         Row { value, gradient }
     }
 
+    /// The description of inequality row `r` (diagnostics).
+    pub fn inequality_description(&self, r: usize) -> String {
+        self.ineq_rows
+            .get(r)
+            .map(|spec| format!("{spec:?}"))
+            .unwrap_or_default()
+    }
+
     /// The largest constraint violations at `z` as (description, value), worst first; or the
     /// prediction's error. For diagnostics.
     pub fn violations(&mut self, z: &[f64], count: usize) -> Result<Vec<(String, f64)>, String> {
