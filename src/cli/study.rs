@@ -37,6 +37,9 @@ pub struct StudyArgs {
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Replace the output folder if it exists.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Runs `gait study`.
@@ -65,6 +68,12 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("studies/{}", kind.name())));
+    if out.exists() && !args.force {
+        return Err(CliError::Input(format!(
+            "{}: exists already (use --force to replace it, or --out to choose another folder)",
+            out.display()
+        )));
+    }
     let cases = study::cases(kind, &base)?;
     if cases.is_empty() {
         return Err(CliError::Internal(format!(

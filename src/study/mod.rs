@@ -792,6 +792,40 @@ pub fn write(
     outcomes: &[CaseOutcome],
     region: Option<&Region>,
 ) -> std::io::Result<String> {
+    // Into a hidden sibling first, renamed over `dir` at the end: nothing half-written.
+    let parent = dir
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent)?;
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "study".into());
+    let staging = parent.join(format!(".{name}.partial-{}", std::process::id()));
+    if staging.exists() {
+        std::fs::remove_dir_all(&staging)?;
+    }
+    let summary = match fill(&staging, kind, outcomes, region) {
+        Ok(summary) => summary,
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&staging);
+            return Err(e);
+        }
+    };
+    if dir.exists() {
+        std::fs::remove_dir_all(dir)?;
+    }
+    std::fs::rename(&staging, dir)?;
+    Ok(summary)
+}
+
+fn fill(
+    dir: &Path,
+    kind: StudyKind,
+    outcomes: &[CaseOutcome],
+    region: Option<&Region>,
+) -> std::io::Result<String> {
     std::fs::create_dir_all(dir)?;
     std::fs::write(dir.join("study.csv"), table_csv(outcomes))?;
     let differences: Vec<(String, String, f64)> = outcomes
