@@ -413,6 +413,36 @@ fn simulate_refuses_an_existing_out_folder_without_force() {
 }
 
 #[test]
+fn study_refuses_an_existing_out_folder_without_force() {
+    let tmp = scratch("study_exists");
+    let out_dir = tmp.join("study");
+    std::fs::create_dir_all(&out_dir).unwrap();
+    std::fs::write(out_dir.join("study.csv"), "mine\n").unwrap();
+    let out = gait(&[
+        "study",
+        "laguerre",
+        "--out",
+        &out_dir.to_string_lossy(),
+        "-q",
+    ]);
+    let problems = rejected_problems(
+        &out,
+        &[
+            out_dir.to_string_lossy().into_owned(),
+            "--force".to_string(),
+        ],
+    );
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+    assert_eq!(entries(&tmp), ["study"]);
+    assert_eq!(entries(&out_dir), ["study.csv"]);
+    assert_eq!(
+        std::fs::read_to_string(out_dir.join("study.csv")).unwrap(),
+        "mine\n"
+    );
+    std::fs::remove_dir_all(&tmp).unwrap();
+}
+
+#[test]
 fn simulate_refuses_an_out_path_that_is_a_file() {
     let tmp = scratch("file");
     let out_file = tmp.join("run");
