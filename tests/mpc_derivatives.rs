@@ -52,7 +52,8 @@ fn double_support_derivatives_match_finite_differences() {
 /// defect: one entry, the heel-off-time column of the lead foot's friction row at the horizon's
 /// last node, is off by 8.3e-4
 /// relative (FD −5.7638 for steps of 1e-7, 1e-6 and 1e-5 s, exact −5.7694), so the bound here
-/// is 1e-3, not the 1e-4 the other points meet; see docs/mpc.md.
+/// is 1e-3, not the 1e-4 the other points meet. It falls as h⁴ with the internal step (the
+/// projection after each RK4 step is differentiated as the identity); see docs/mpc.md.
 #[test]
 fn double_support_derivatives_at_the_default_first_plan() {
     let prepared = prepared(MpcConfig::default_preset());
