@@ -34,20 +34,7 @@ fn main() {
     let plant = &prepared.plant;
 
     // DS1 in closed loop, to the right toe-off.
-    let settings = CycleSettings {
-        strides: 1,
-        record_interval_s: 0.01,
-        first_period: 0,
-        periods: Some(1),
-    };
-    let ds = cycle::simulate(
-        plant,
-        &prepared.inputs.config,
-        &prepared.targets,
-        prepared.initial.clone(),
-        &settings,
-        &mut |_, _| {},
-    );
+    let ds = gaitmpc::run::simulate(&prepared, &CycleSettings::period(0, 0.01), &mut |_, _| {});
     assert!(ds.completed, "the double support did not reach toe-off");
     let mut state = ds.last.clone();
 

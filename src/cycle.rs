@@ -340,6 +340,17 @@ impl CycleSettings {
             periods: None,
         }
     }
+
+    /// Only period `index` of the cycle (0 = DS1, 1 = SS1, …) from the state it is given,
+    /// recorded every `record_interval_s`.
+    pub fn period(index: usize, record_interval_s: f64) -> Self {
+        CycleSettings {
+            strides: 1,
+            record_interval_s,
+            first_period: index,
+            periods: Some(1),
+        }
+    }
 }
 
 /// Runs `settings.strides` cycles from `initial`; `progress(done, total)` after each period.

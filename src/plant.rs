@@ -382,12 +382,16 @@ impl Plant {
 
     /// Velocity of the whole-body centre of mass at (q, q̇) (m/s).
     pub fn com_velocity(&self, q: &Vector, qd: &Vector) -> [f64; 2] {
-        let trig = eom::Trig::new(q);
+        self.com(&eom::Trig::new(q), q, qd).1
+    }
+
+    /// Position (m) and velocity (m/s) of the whole-body centre of mass.
+    fn com(&self, trig: &eom::Trig, q: &Vector, qd: &Vector) -> ([f64; 2], [f64; 2]) {
         let (mut com, mut com_velocity, mut jacobian, mut jdot, mut dvelocity) =
             ([0.0; 2], [0.0; 2], [[0.0; NQ]; 2], [0.0; 2], [[0.0; NQ]; 2]);
         eom::center_of_mass(
             &self.model,
-            &trig,
+            trig,
             q,
             qd,
             &mut com,
@@ -396,7 +400,7 @@ impl Plant {
             &mut jdot,
             &mut dvelocity,
         );
-        com_velocity
+        (com, com_velocity)
     }
 
     /// Everything worth recording at `state`.
@@ -405,19 +409,7 @@ impl Plant {
             self.acceleration(state.t, &state.q, &state.qd, &state.contacts, command);
         let trig = eom::Trig::new(&state.q);
         let points = self.points(&trig, &state.q, &state.qd);
-        let (mut com, mut com_velocity, mut jacobian, mut jdot, mut dvelocity) =
-            ([0.0; 2], [0.0; 2], [[0.0; NQ]; 2], [0.0; 2], [[0.0; NQ]; 2]);
-        eom::center_of_mass(
-            &self.model,
-            &trig,
-            &state.q,
-            &state.qd,
-            &mut com,
-            &mut com_velocity,
-            &mut jacobian,
-            &mut jdot,
-            &mut dvelocity,
-        );
+        let (com, com_velocity) = self.com(&trig, &state.q, &state.qd);
         PlantSample {
             t: state.t,
             q: state.q,

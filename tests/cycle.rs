@@ -95,20 +95,8 @@ fn double_support_reaches_its_pelvis_velocity_target() {
     let mut config = MpcConfig::default_preset();
     config.costs.double_support.velocity_reference = VelocityReference::Pelvis;
     let prepared = prepared("subject2", config);
-    let settings = cycle::CycleSettings {
-        strides: 1,
-        record_interval_s: 0.01,
-        first_period: 0,
-        periods: Some(1),
-    };
-    let result = cycle::simulate(
-        &prepared.plant,
-        &prepared.inputs.config,
-        &prepared.targets,
-        prepared.initial.clone(),
-        &settings,
-        &mut |_, _| {},
-    );
+    let settings = cycle::CycleSettings::period(0, 0.01);
+    let result = run::simulate(&prepared, &settings, &mut |_, _| {});
     let ds1 = &result.periods[0];
     assert!(matches!(ds1.end, PeriodEnd::Event { .. }), "{:?}", ds1.end);
     let vx = ds1.end_state[9];
@@ -124,20 +112,8 @@ fn double_support_reaches_its_pelvis_velocity_target() {
 fn faithful_configuration_reaches_toe_off() {
     let mut prepared = prepared("subject2", MpcConfig::faithful_preset());
     prepared.inputs.strides = 1;
-    let settings = cycle::CycleSettings {
-        strides: 1,
-        record_interval_s: 0.01,
-        first_period: 0,
-        periods: Some(1),
-    };
-    let result = cycle::simulate(
-        &prepared.plant,
-        &prepared.inputs.config,
-        &prepared.targets,
-        prepared.initial.clone(),
-        &settings,
-        &mut |_, _| {},
-    );
+    let settings = cycle::CycleSettings::period(0, 0.01);
+    let result = run::simulate(&prepared, &settings, &mut |_, _| {});
     assert!(
         matches!(result.periods[0].end, PeriodEnd::Event { .. }),
         "{:?}",

@@ -361,12 +361,8 @@ impl<'a> MpcProblem<'a> {
             // stance foot still on its heel (a short double support) must come flat: the
             // prediction pivoting on the heel alone falls over.
             PeriodKind::SingleSupport if !config.mpc.single_support_switches => {
-                match model.topology() {
-                    Topology::SingleSupportLeftHeel | Topology::SingleSupportRightHeel => {
-                        next_segment(model.topology())
-                    }
-                    _ => None,
-                }
+                next_segment(model.topology())
+                    .filter(|(switch, _)| matches!(switch, Switch::ToeDown(_)))
             }
             PeriodKind::DoubleSupport if !config.mpc.double_support_switches => None,
             PeriodKind::DoubleSupport
@@ -794,7 +790,8 @@ impl<'a> MpcProblem<'a> {
         self.variable_scaling(&mut scaling);
         let terminal = (self.setup.kind == PeriodKind::SingleSupport).then(|| {
             let swing = other(self.setup.lead);
-            let (points, jac) = self.points(last);
+            let end_points = self.points(last);
+            let (points, jac) = &end_points;
             let gx = self.q_gradient(last, &jac[2 * heel(swing)], true);
             let gy = self.q_gradient(last, &jac[2 * heel(swing) + 1], true);
             let m = nalgebra::DMatrix::from_fn(
@@ -804,7 +801,7 @@ impl<'a> MpcProblem<'a> {
             );
             let singular = m.singular_values();
             TerminalDiagnostics {
-                step_length_m: self.heel_gap(last, false).value,
+                step_length_m: self.heel_gap(last, &end_points, false).value,
                 heel_height_m: points[heel(swing)][1] - self.setup.ground_y,
                 sensitivity_singular_values: [
                     singular[0].max(singular[1]),
@@ -928,9 +925,10 @@ impl<'a> MpcProblem<'a> {
     /// heel's x minus the stance heel's x, both at `t_k` (m). The stance heel moves once the
     /// stance foot rolls onto its toe; measuring against its position at the period's start
     /// would overstate the step by the roll (1–3 cm at heel strike).
-    fn heel_gap(&self, k: usize, derivatives: bool) -> Row {
+    /// `points` are node k's contact points ([`Self::points`]).
+    fn heel_gap(&self, k: usize, points: &PointCache, derivatives: bool) -> Row {
         let swing = other(self.setup.lead);
-        let (p, j) = self.points(k);
+        let (p, j) = points;
         let mut gradient = self.q_gradient(k, &j[2 * heel(swing)], derivatives);
         if derivatives {
             let stance = self.q_gradient(k, &j[2 * heel(self.setup.lead)], derivatives);
@@ -1042,7 +1040,7 @@ impl<'a> MpcProblem<'a> {
         // ---- targets ----
         match setup.kind {
             PeriodKind::SingleSupport => {
-                let mut r = self.heel_gap(last, derivatives);
+                let mut r = self.heel_gap(last, &self.points(last), derivatives);
                 r.value -= setup.step_length;
                 least_squares(
                     weights.single_support.step_length,
@@ -1313,12 +1311,12 @@ impl<'a> MpcProblem<'a> {
                 }
             }
             RowSpec::StepLength { node } => {
-                let mut r = self.heel_gap(*node, derivatives);
+                let mut r = self.heel_gap(*node, &points(*node), derivatives);
                 r.value -= setup.step_length;
                 r
             }
             RowSpec::MinStepLength { node, fraction } => {
-                let gap = self.heel_gap(*node, derivatives);
+                let gap = self.heel_gap(*node, &points(*node), derivatives);
                 Row {
                     value: fraction * setup.step_length - gap.value,
                     gradient: gap.gradient.iter().map(|g| -g).collect(),

@@ -440,29 +440,49 @@ pub fn write_run_folder(
     if dir.exists() && !force {
         return Err(RunFolderError::Exists(dir.to_path_buf()));
     }
+    write_whole(
+        dir,
+        "run",
+        |path, source| io_error(path)(source),
+        |staging| fill(staging, prepared, outcome),
+    )
+}
+
+/// Writes the folder `dir` whole: `fill` writes into a hidden sibling
+/// (`.NAME.partial-PID`, `fallback_name` when `dir` has no name), which then replaces `dir`.
+/// On an error the sibling is removed and `dir` is left as it was; `io_error` names the path
+/// of a failed file-system operation.
+pub fn write_whole<T, E>(
+    dir: &Path,
+    fallback_name: &str,
+    io_error: impl Fn(&Path, std::io::Error) -> E,
+    fill: impl FnOnce(&Path) -> Result<T, E>,
+) -> Result<T, E> {
     let parent = dir
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).map_err(io_error(parent))?;
+    std::fs::create_dir_all(parent).map_err(|e| io_error(parent, e))?;
     let name = dir
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "run".into());
+        .unwrap_or_else(|| fallback_name.into());
     let staging = parent.join(format!(".{name}.partial-{}", std::process::id()));
     if staging.exists() {
-        std::fs::remove_dir_all(&staging).map_err(io_error(&staging))?;
+        std::fs::remove_dir_all(&staging).map_err(|e| io_error(&staging, e))?;
     }
-    let result = fill(&staging, prepared, outcome);
-    if let Err(e) = result {
-        let _ = std::fs::remove_dir_all(&staging);
-        return Err(e);
-    }
+    let written = match fill(&staging) {
+        Ok(written) => written,
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&staging);
+            return Err(e);
+        }
+    };
     if dir.exists() {
-        std::fs::remove_dir_all(dir).map_err(io_error(dir))?;
+        std::fs::remove_dir_all(dir).map_err(|e| io_error(dir, e))?;
     }
-    std::fs::rename(&staging, dir).map_err(io_error(dir))?;
-    Ok(())
+    std::fs::rename(&staging, dir).map_err(|e| io_error(dir, e))?;
+    Ok(written)
 }
 
 fn write(path: &Path, text: &str) -> Result<(), RunFolderError> {

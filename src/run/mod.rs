@@ -19,7 +19,7 @@ use crate::subject::{
 };
 use serde::Serialize;
 
-pub use folder::{RunFolderError, default_run_dir, write_run_folder};
+pub use folder::{RunFolderError, default_run_dir, write_run_folder, write_whole};
 
 /// What a simulation is asked to do.
 #[derive(Clone, Debug)]
@@ -229,16 +229,26 @@ pub fn execute(prepared: &Prepared, progress: &mut dyn FnMut(usize, usize)) -> O
     let started = std::time::Instant::now();
     let settings =
         CycleSettings::strides(prepared.inputs.strides, prepared.inputs.record_interval_s);
-    let result = cycle::simulate(
+    let result = simulate(prepared, &settings, progress);
+    let wall_time_s = started.elapsed().as_secs_f64();
+    evaluate(prepared, result, wall_time_s)
+}
+
+/// The prepared walk from its initial state (left heel strike) under `settings`, without
+/// evaluation; `progress(periods_done, periods_total)` after every period.
+pub fn simulate(
+    prepared: &Prepared,
+    settings: &CycleSettings,
+    progress: &mut dyn FnMut(usize, usize),
+) -> CycleResult {
+    cycle::simulate(
         &prepared.plant,
         &prepared.inputs.config,
         &prepared.targets,
         prepared.initial.clone(),
-        &settings,
+        settings,
         progress,
-    );
-    let wall_time_s = started.elapsed().as_secs_f64();
-    evaluate(prepared, result, wall_time_s)
+    )
 }
 
 /// Evaluates a finished walk.

@@ -177,48 +177,36 @@ pub const TABLE_4_1: [[f64; 2]; 20] = [
 pub const TABLE_4_1_STEP_SPEED: (f64, f64) = (0.7345, 1.3854);
 
 fn single_support_only() -> CycleSettings {
-    CycleSettings {
-        strides: 1,
-        record_interval_s: 0.002,
-        first_period: 1,
-        periods: Some(1),
-    }
+    CycleSettings::period(1, 0.002)
+}
+
+/// The toe-off state of the initial-condition study with the pelvis at `pelvis` (x, y relative
+/// to the stance heel, m): Table 4.1's step length and speed, Winter's normal angles adjusted
+/// by inverse kinematics; `None` when no pose puts both feet where the study asks.
+pub fn table_4_1_toe_off(prepared: &Prepared, pelvis: [f64; 2]) -> Option<PlantState> {
+    let (step, speed) = TABLE_4_1_STEP_SPEED;
+    cycle::toe_off_state(
+        &prepared.plant,
+        normative::angle_bands(AngleSource::Winter),
+        &prepared.clinical,
+        step,
+        pelvis,
+        speed,
+        prepared.targets.cycle_time_s(),
+    )
 }
 
 /// The first Table 4.1 pelvis position (in the table's order) that admits a toe-off pose for
 /// `prepared`'s model, as a single-support start state (for derivative checks and benchmarks).
 pub fn first_table_4_1_toe_off(prepared: &Prepared) -> Option<PlantState> {
-    let bands = normative::angle_bands(AngleSource::Winter);
-    let (step, speed) = TABLE_4_1_STEP_SPEED;
-    TABLE_4_1.iter().find_map(|&pelvis| {
-        cycle::toe_off_state(
-            &prepared.plant,
-            bands,
-            &prepared.clinical,
-            step,
-            pelvis,
-            speed,
-            prepared.targets.cycle_time_s(),
-        )
-    })
+    TABLE_4_1
+        .iter()
+        .find_map(|&pelvis| table_4_1_toe_off(prepared, pelvis))
 }
 
 /// The end state of DS1 simulated from the standard initial state (for the SS studies).
 fn after_double_support(prepared: &Prepared) -> Option<PlantState> {
-    let settings = CycleSettings {
-        strides: 1,
-        record_interval_s: 0.01,
-        first_period: 0,
-        periods: Some(1),
-    };
-    let result = cycle::simulate(
-        &prepared.plant,
-        &prepared.inputs.config,
-        &prepared.targets,
-        prepared.initial.clone(),
-        &settings,
-        &mut |_, _| {},
-    );
+    let result = run::simulate(prepared, &CycleSettings::period(0, 0.01), &mut |_, _| {});
     matches!(result.periods.first()?.end, PeriodEnd::Event { .. }).then_some(result.last)
 }
 
@@ -240,17 +228,8 @@ pub fn cases(kind: StudyKind, base: &MpcConfig) -> Result<Vec<Case>, InputError>
                 config.targets.speed_mps = Some(speed);
                 let label = config.configuration.clone();
                 let prepared = load("subject4", "normal", config)?;
-                let bands = normative::angle_bands(AngleSource::Winter);
                 for (k, pelvis) in TABLE_4_1.iter().enumerate() {
-                    let Some(initial) = cycle::toe_off_state(
-                        &prepared.plant,
-                        bands,
-                        &prepared.clinical,
-                        step,
-                        *pelvis,
-                        speed,
-                        prepared.targets.cycle_time_s(),
-                    ) else {
+                    let Some(initial) = table_4_1_toe_off(&prepared, *pelvis) else {
                         continue;
                     };
                     out.push(Case {
@@ -759,21 +738,11 @@ pub fn ic_region() -> Result<Vec<(f64, f64, bool)>, InputError> {
     config.targets.step_length_m = Some(step);
     config.targets.speed_mps = Some(speed);
     let prepared = load("subject4", "normal", config)?;
-    let bands = normative::angle_bands(AngleSource::Winter);
     let mut out = Vec::new();
     for i in 0..=36 {
         for k in 0..=28 {
             let pelvis = [-0.7 + 0.025 * i as f64, 0.80 + 0.0125 * k as f64];
-            let feasible = cycle::toe_off_state(
-                &prepared.plant,
-                bands,
-                &prepared.clinical,
-                step,
-                pelvis,
-                speed,
-                prepared.targets.cycle_time_s(),
-            )
-            .is_some();
+            let feasible = table_4_1_toe_off(&prepared, pelvis).is_some();
             out.push((pelvis[0], pelvis[1], feasible));
         }
     }
@@ -793,31 +762,13 @@ pub fn write(
     region: Option<&Region>,
 ) -> std::io::Result<String> {
     // Into a hidden sibling first, renamed over `dir` at the end: nothing half-written.
-    let parent = dir
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent)?;
-    let name = dir
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "study".into());
-    let staging = parent.join(format!(".{name}.partial-{}", std::process::id()));
-    if staging.exists() {
-        std::fs::remove_dir_all(&staging)?;
-    }
-    let summary = match fill(&staging, kind, outcomes, region) {
-        Ok(summary) => summary,
-        Err(e) => {
-            let _ = std::fs::remove_dir_all(&staging);
-            return Err(e);
-        }
-    };
-    if dir.exists() {
-        std::fs::remove_dir_all(dir)?;
-    }
-    std::fs::rename(&staging, dir)?;
-    Ok(summary)
+    run::write_whole(
+        dir,
+        "study",
+        // The caller names `dir` in its message.
+        |_, e| e,
+        |staging| fill(staging, kind, outcomes, region),
+    )
 }
 
 fn fill(
