@@ -189,6 +189,22 @@ pub(super) type Chart<'a, DB> = ChartContext<
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
 
+/// `range` raised at the top by room for a legend box of `entries` entries (about 19 px each)
+/// in a plot area `plot_height_px` high, so that an upper-corner legend sits above the data
+/// rather than over it. No entries: `range` itself.
+pub(super) fn legend_headroom(
+    range: std::ops::Range<f64>,
+    entries: usize,
+    plot_height_px: f64,
+) -> std::ops::Range<f64> {
+    if entries == 0 {
+        return range;
+    }
+    let fraction = ((entries as f64 * 19.0 + 14.0) / plot_height_px).min(0.6);
+    let span = range.end - range.start;
+    range.start..range.end + span * fraction / (1.0 - fraction)
+}
+
 /// Draw the series-label box in the embedded font at `position`.
 pub(super) fn draw_legend<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,

@@ -26,6 +26,7 @@ impl Figure for ScatterFigure<'_> {
         let points = || self.groups.iter().flat_map(|(_, p)| p.iter());
         let x_range = draw::padded(draw::finite_range(points().map(|p| p.0)), 0.05, 0.0..1.0);
         let y_range = draw::padded(draw::finite_range(points().map(|p| p.1)), 0.08, 0.0..1.0);
+        let y_range = draw::legend_headroom(y_range, self.groups.len(), 520.0);
         let mut chart = ChartBuilder::on(&body)
             .margin(10)
             .margin_right(24)

@@ -47,15 +47,7 @@ impl Figure for SeriesFigure<'_> {
                 .map(|(_, &v)| v)
         });
         let y_range = draw::padded(draw::finite_range(values), 0.06, -1.0..1.0);
-        // Headroom for the legend box (about 19 px per entry of a 420 px plot) so that it sits
-        // above the curves rather than over them.
-        let legend_fraction = if self.series.is_empty() {
-            0.0
-        } else {
-            ((self.series.len() as f64 * 19.0 + 14.0) / 420.0).min(0.6)
-        };
-        let span = y_range.end - y_range.start;
-        let y_range = y_range.start..y_range.end + span * legend_fraction / (1.0 - legend_fraction);
+        let y_range = draw::legend_headroom(y_range, self.series.len(), 420.0);
         let mut chart = ChartBuilder::on(&body)
             .margin(10)
             .margin_right(24)
