@@ -45,21 +45,18 @@ fn double_support_derivatives_match_finite_differences() {
     let prepared = prepared(config);
     let (error, at) = worst_error(&prepared, 0, &prepared.initial);
     eprintln!("double support: worst relative error {error:.2e} ({at})");
-    assert!(error < 1e-4, "{error:e}: {at}");
+    assert!(error < 1e-6, "{error:e}: {at}");
 }
 
-/// Double support at perturbations of the default's first plan (normal-gait moments). Known
-/// defect: one entry, the heel-off-time column of the lead foot's friction row at the horizon's
-/// last node, is off by 8.3e-4
-/// relative (FD −5.7638 for steps of 1e-7, 1e-6 and 1e-5 s, exact −5.7694), so the bound here
-/// is 1e-3, not the 1e-4 the other points meet. It falls as h⁴ with the internal step (the
-/// projection after each RK4 step is differentiated as the identity); see docs/mpc.md.
+/// Double support at perturbations of the default's first plan (normal-gait moments). Until the
+/// projection after each RK4 step was differentiated exactly, the heel-off-time column of the
+/// lead foot's friction row at the horizon's last node was off here by 8.3e-4 (an O(h⁴) error).
 #[test]
 fn double_support_derivatives_at_the_default_first_plan() {
     let prepared = prepared(MpcConfig::default_preset());
     let (error, at) = worst_error(&prepared, 0, &prepared.initial);
     eprintln!("double support (default first plan): worst relative error {error:.2e} ({at})");
-    assert!(error < 1e-3, "{error:e}: {at}");
+    assert!(error < 1e-6, "{error:e}: {at}");
 }
 
 /// With the stance foot flat and the heel-off switch predicted, the decision vector holds the
@@ -73,5 +70,5 @@ fn single_support_derivatives_match_finite_differences() {
         gaitmpc::study::first_table_4_1_toe_off(&prepared).expect("a reachable toe-off pose");
     let (error, at) = worst_error(&prepared, 1, &state);
     eprintln!("single support: worst relative error {error:.2e} ({at})");
-    assert!(error < 1e-3, "{error:e}: {at}");
+    assert!(error < 1e-6, "{error:e}: {at}");
 }

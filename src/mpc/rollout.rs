@@ -23,8 +23,11 @@
 //! with `A = ∂f/∂x`, `B = ∂f/∂τ` exact from the generated derivatives ([`InternalModel`]),
 //! `∂h/∂z = (∂t_j/∂z − ∂t_{j−1}/∂z)/N_j` and `∂t_s/∂z = ∂t_{j−1}/∂z + (k + c_s)·∂h/∂z`. The
 //! contact forces λ and the torques at every node get their sensitivities the same way. After
-//! each step the state is projected onto the constraint manifold; its derivative is the
-//! identity on the tangent directions the sensitivities lie in.
+//! each step the state is carried back onto the constraint manifold by the closest-point map
+//! of [`InternalModel::transition_with_sensitivity`] (positions: closest point; velocities:
+//! M-orthogonal projection onto J q̇ = 0), and S_{k+1} by that map's exact derivative. (Taking
+//! that derivative as the identity leaves an O(h⁴) error: the RK4 step's sensitivity is
+//! tangent to the linearised manifold only up to the scheme's local error.)
 
 use crate::actuation::{JointVector, NJ};
 use crate::internal::{Evaluation, InternalModel, NX, State};
@@ -404,7 +407,6 @@ impl Rollout {
                 if !x.iter().all(|v| v.is_finite()) {
                     return Err(RolloutError::ModelFailed { node, t: tk + h });
                 }
-                model.project(&mut x);
                 k_prev = [0.0; NX];
                 if derivatives {
                     let Scratch { sk, acc, .. } = &mut self.scratch;
@@ -412,6 +414,9 @@ impl Rollout {
                         *a += b;
                     }
                 }
+                // Back onto the manifold by the closest-point map, differentiated exactly.
+                let sensitivity = derivatives.then_some((&mut self.scratch.sk[..], nz));
+                model.transition_with_sensitivity(&mut x, sensitivity);
             }
             // The next segment starts where this one ends; carry the state onto its manifold.
             if let Some(next) = input.segments.get(j + 1) {
