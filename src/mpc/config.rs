@@ -129,6 +129,12 @@ pub struct MpcSettings {
     /// `initial_coefficient_nm`. An initial guess only: the torque stays the plan's.
     #[serde(default)]
     pub initial_guess_normal_moments: bool,
+    /// Give each QP subproblem only the inequality rows that can be active inside the step
+    /// box (`QpSettings::screen_inactive_rows`): the same QP optimum, about half the wall
+    /// time, but a different point of a flat optimal set, so the closed loop changes
+    /// (measured in docs/mpc.md: off by default).
+    #[serde(default)]
+    pub screen_qp_rows: bool,
 }
 
 fn recovery_iterations() -> usize {
@@ -335,6 +341,7 @@ impl MpcConfig {
                 recovery_solves: 6,
                 initial_coefficient_nm: 0.0,
                 initial_guess_normal_moments: true,
+                screen_qp_rows: false,
                 single_support_switches: false,
                 double_support_switches: true,
             },

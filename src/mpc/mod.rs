@@ -37,7 +37,7 @@ use crate::internal::{InternalModel, State, join};
 use crate::model::NQ;
 use crate::model::eom::Topology;
 use crate::plant::{ContactEvent, FootEvent, Plant, PlantSample, PlantState, foot_events};
-use crate::solver::{Nlp, SqpSettings, SqpSolver, SqpStatus};
+use crate::solver::{Nlp, QpSettings, SqpSettings, SqpSolver, SqpStatus};
 use crate::subject::Side;
 use serde::Serialize;
 use std::sync::Arc;
@@ -233,6 +233,10 @@ fn sqp_settings(config: &MpcConfig, iterations: usize) -> SqpSettings {
         tol_constraint: 1e-5,
         acceptable_kkt: 1e-2,
         tol_objective_stall: 1e-3,
+        qp: QpSettings {
+            screen_inactive_rows: config.mpc.screen_qp_rows,
+            ..QpSettings::default()
+        },
         ..SqpSettings::default()
     }
 }

@@ -21,10 +21,16 @@
 //! equality and inequality rows are the NLP multipliers λ, μ of L = f + λᵀc_eq + μᵀc_ineq.
 //!
 //! The CSC pattern is dense in every block that can be nonzero (J and the upper triangle of
-//! H, explicit zeros kept) and built once per [`NlpDims`]; later subproblems only overwrite
-//! values through Clarabel's `update_P/q/A/b` (presolve and zero-dropping are off so that
-//! updates are allowed). The Clarabel solver itself is created lazily at the first solve,
-//! from real data, because its equilibration scaling is computed once at setup.
+//! H, explicit zeros kept), so it depends only on the sizes; a Clarabel solver is built from
+//! real data at the first solve (its equilibration scaling is computed once, at setup) and
+//! later subproblems only overwrite the values that changed through Clarabel's
+//! `update_P/q/A/b` (presolve and zero-dropping are off so that updates are allowed).
+//!
+//! Optional screening (`QpSettings::screen_inactive_rows`): an inequality row whose largest
+//! value over the box, c_i + Σ_j max(J_ij l_j, J_ij u_j), is negative holds strictly at every
+//! feasible d, so t_i = 0 and μ_i = 0 at every optimum; such rows are left out of the problem
+//! Clarabel solves and read back as zeros. The solver is kept while the kept set stays the
+//! same and rebuilt when it changes.
 
 use super::problem::NlpDims;
 use super::settings::QpSettings;
@@ -105,80 +111,90 @@ pub struct QpSolveInfo {
     pub time: Duration,
 }
 
-/// Which objective the QP currently carries (the feasibility variant swaps P and q).
+/// Which objective the QP carries (the feasibility variant swaps P and q).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Loaded {
-    Nothing,
     Penalty,
     Feasibility,
 }
 
-/// The elastic SQP subproblem for one [`NlpDims`], solved by a persistent Clarabel solver
-/// (see the module documentation for the formulation and layout).
+/// The elastic SQP subproblem for one [`NlpDims`], solved by Clarabel (see the module
+/// documentation for the formulation and layout).
 ///
-/// Set the data with the `set_*` methods (they only write into value buffers), then call
-/// [`solve`](Self::solve) or [`solve_feasibility`](Self::solve_feasibility). The step and
+/// Set the data with the `set_*` methods (they only write into the full-size buffers), then
+/// call [`solve`](Self::solve) or [`solve_feasibility`](Self::solve_feasibility). The step and
 /// multipliers of the last solve are read with [`step`](Self::step),
 /// [`eq_multipliers`](Self::eq_multipliers), [`ineq_multipliers`](Self::ineq_multipliers),
 /// [`upper_box_multipliers`](Self::upper_box_multipliers) and
-/// [`lower_box_multipliers`](Self::lower_box_multipliers).
+/// [`lower_box_multipliers`](Self::lower_box_multipliers), always in the full layout.
+///
+/// Screening ([`QpSettings::screen_inactive_rows`]): an inequality row with
+/// c_i + Σ_j max(J_ij l_j, J_ij u_j) < 0 holds strictly for every d in the box, so its
+/// elastic slack is 0 and its multiplier 0 at the optimum; Clarabel is given only the other
+/// rows (the solution is the same QP's) and the dropped rows read back as t = 0, μ = 0.
+/// The solver built for a set of kept rows is reused, with in-place data updates, while the
+/// set stays the same; a new set builds a new one.
 pub struct ElasticQp {
     dims: NlpDims,
     settings: QpSettings,
-    /// Number of QP variables n + 2m_e + m_i.
-    nz: usize,
-    colptr_p: Vec<usize>,
-    rowval_p: Vec<usize>,
-    colptr_a: Vec<usize>,
-    rowval_a: Vec<usize>,
-    cones: Vec<SupportedConeT<f64>>,
-    /// P values (upper triangle, CSC order) of the penalty QP.
-    p_values: Vec<f64>,
-    /// P values of the feasibility QP: zero Hessian block, same pattern.
-    p_values_feasibility: Vec<f64>,
-    q: Vec<f64>,
-    q_feasibility: Vec<f64>,
-    a_values: Vec<f64>,
-    b: Vec<f64>,
-    dirty_p: bool,
-    dirty_a: bool,
-    dirty_b: bool,
-    dirty_q: bool,
-    loaded: Loaded,
-    solver: Option<DefaultSolver<f64>>,
-    solver_time_limit: f64,
+    /// Upper triangle of H (+ shift), CSC column order, n(n+1)/2 values.
+    hessian_upper: Vec<f64>,
+    gradient: Vec<f64>,
+    penalty: f64,
+    jac_eq: Vec<f64>,
+    jac_ineq: Vec<f64>,
+    c_eq: Vec<f64>,
+    c_ineq: Vec<f64>,
+    step_lower: Vec<f64>,
+    step_upper: Vec<f64>,
+    /// The Clarabel problem of the last solve, for its kept rows.
+    reduced: Option<Reduced>,
+    /// Which data changed since the last solve (only those are pushed into Clarabel).
+    dirty: Dirty,
     builds: usize,
-    /// Primal solution z and dual y of the last solve (copied out of Clarabel).
+    /// Primal z and dual y of the last solve, in the full layout.
     z: Vec<f64>,
     y: Vec<f64>,
     last: QpSolveInfo,
 }
 
-impl std::fmt::Debug for ElasticQp {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ElasticQp")
-            .field("dims", &self.dims)
-            .field("builds", &self.builds)
-            .field("last", &self.last)
-            .finish_non_exhaustive()
-    }
+/// Which of Clarabel's P, q, A, b need an update.
+#[derive(Clone, Copy, Debug, Default)]
+struct Dirty {
+    p: bool,
+    q: bool,
+    a: bool,
+    b: bool,
 }
 
-impl ElasticQp {
-    /// The sparsity pattern and zeroed value buffers for `dims`; box bounds start at ±1 and
-    /// the penalty at 1 so that the problem is well posed even before any data is set.
-    pub fn new(dims: NlpDims, settings: QpSettings) -> Self {
-        let n = dims.variables;
-        let me = dims.equalities;
-        let mi = dims.inequalities;
-        let nz = n + 2 * me + mi;
-        let rows = me + mi + 2 * n + 2 * me + mi;
-        let (box_up, box_lo) = (me + mi, me + mi + n);
-        let (sp_row, sm_row, t_row) = (
-            me + mi + 2 * n,
-            me + mi + 2 * n + me,
-            me + mi + 2 * n + 2 * me,
-        );
+/// The problem Clarabel sees: the equalities, the kept inequality rows, the box.
+struct Reduced {
+    /// The objective it carries.
+    loaded: Loaded,
+    /// Kept inequality rows, increasing.
+    kept: Vec<usize>,
+    colptr_p: Vec<usize>,
+    rowval_p: Vec<usize>,
+    colptr_a: Vec<usize>,
+    rowval_a: Vec<usize>,
+    cones: Vec<SupportedConeT<f64>>,
+    p_values: Vec<f64>,
+    q: Vec<f64>,
+    a_values: Vec<f64>,
+    b: Vec<f64>,
+    solver: Option<DefaultSolver<f64>>,
+    time_limit: f64,
+}
+
+impl Reduced {
+    /// The dense-block CSC pattern for n variables, m_e equalities and k inequality rows.
+    fn new(n: usize, me: usize, kept: Vec<usize>) -> Self {
+        let k = kept.len();
+        let nz = n + 2 * me + k;
+        let rows = me + k + 2 * n + 2 * me + k;
+        let (box_up, box_lo) = (me + k, me + k + n);
+        let (sp_row, sm_row, t_row) =
+            (me + k + 2 * n, me + k + 2 * n + me, me + k + 2 * n + 2 * me);
 
         // P: upper triangle; dense n×n triangle of H, then a diagonal over the slacks.
         let mut colptr_p = Vec::with_capacity(nz + 1);
@@ -195,11 +211,11 @@ impl ElasticQp {
 
         // A: the d columns carry J_eq, J_ineq and the two box rows; slack columns two ±1 each.
         let mut colptr_a = Vec::with_capacity(nz + 1);
-        let mut rowval_a = Vec::with_capacity(n * (me + mi + 2) + 2 * (nz - n));
+        let mut rowval_a = Vec::with_capacity(n * (me + k + 2) + 2 * (nz - n));
         let mut a_values = Vec::with_capacity(rowval_a.capacity());
         colptr_a.push(0);
         for j in 0..n {
-            for r in 0..me + mi {
+            for r in 0..me + k {
                 rowval_a.push(r);
                 a_values.push(0.0);
             }
@@ -219,7 +235,7 @@ impl ElasticQp {
             a_values.extend([1.0, -1.0]);
             colptr_a.push(rowval_a.len());
         }
-        for i in 0..mi {
+        for i in 0..k {
             rowval_a.extend([me + i, t_row + i]);
             a_values.extend([-1.0, -1.0]);
             colptr_a.push(rowval_a.len());
@@ -230,44 +246,75 @@ impl ElasticQp {
             cones.push(SupportedConeT::ZeroConeT(me));
         }
         cones.push(SupportedConeT::NonnegativeConeT(rows - me));
-
-        let eps = settings.slack_regularization;
-        let mut p_values = vec![0.0; rowval_p.len()];
-        for v in &mut p_values[n * (n + 1) / 2..] {
-            *v = eps;
-        }
-        let p_values_feasibility = p_values.clone();
-        let mut q = vec![1.0; nz];
-        q[..n].fill(0.0);
-        let q_feasibility = q.clone();
-        let mut b = vec![0.0; rows];
-        b[box_up..box_up + 2 * n].fill(1.0);
-
         Self {
-            dims,
-            settings,
-            nz,
+            loaded: Loaded::Penalty,
+            kept,
+            p_values: vec![0.0; rowval_p.len()],
             colptr_p,
             rowval_p,
             colptr_a,
             rowval_a,
             cones,
-            p_values,
-            p_values_feasibility,
-            q,
-            q_feasibility,
+            q: vec![0.0; nz],
             a_values,
-            b,
-            dirty_p: true,
-            dirty_a: true,
-            dirty_b: true,
-            dirty_q: true,
-            loaded: Loaded::Nothing,
+            b: vec![0.0; rows],
             solver: None,
-            solver_time_limit: f64::INFINITY,
+            time_limit: f64::INFINITY,
+        }
+    }
+
+    fn matrices(&self) -> (CscMatrix<f64>, CscMatrix<f64>) {
+        let nz = self.q.len();
+        let p = CscMatrix::new(
+            nz,
+            nz,
+            self.colptr_p.clone(),
+            self.rowval_p.clone(),
+            self.p_values.clone(),
+        );
+        let a = CscMatrix::new(
+            self.b.len(),
+            nz,
+            self.colptr_a.clone(),
+            self.rowval_a.clone(),
+            self.a_values.clone(),
+        );
+        (p, a)
+    }
+}
+
+impl std::fmt::Debug for ElasticQp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ElasticQp")
+            .field("dims", &self.dims)
+            .field("builds", &self.builds)
+            .field("last", &self.last)
+            .finish_non_exhaustive()
+    }
+}
+
+impl ElasticQp {
+    /// Zeroed data for `dims`; box bounds start at ±1 and the penalty at 1 so that the problem
+    /// is well posed even before any data is set.
+    pub fn new(dims: NlpDims, settings: QpSettings) -> Self {
+        let (n, me, mi) = (dims.variables, dims.equalities, dims.inequalities);
+        Self {
+            dims,
+            settings,
+            hessian_upper: vec![0.0; n * (n + 1) / 2],
+            gradient: vec![0.0; n],
+            penalty: 1.0,
+            jac_eq: vec![0.0; me * n],
+            jac_ineq: vec![0.0; mi * n],
+            c_eq: vec![0.0; me],
+            c_ineq: vec![0.0; mi],
+            step_lower: vec![-1.0; n],
+            step_upper: vec![1.0; n],
+            reduced: None,
+            dirty: Dirty::default(),
             builds: 0,
-            z: vec![0.0; nz],
-            y: vec![0.0; rows],
+            z: vec![0.0; n + 2 * me + mi],
+            y: vec![0.0; me + mi + 2 * n + 2 * me + mi],
             last: QpSolveInfo {
                 status: QpStatus::Unsolved,
                 iterations: 0,
@@ -281,20 +328,34 @@ impl ElasticQp {
         self.dims
     }
 
-    /// How many times a Clarabel solver was created for this structure (1 after the first
-    /// solve; more only after [`invalidate`](Self::invalidate) or a failed data update).
+    /// How many times a Clarabel solver was created (1 after the first solve; more after
+    /// [`invalidate`](Self::invalidate), a failed data update or a new set of kept rows).
     pub fn builds(&self) -> usize {
         self.builds
     }
 
-    /// Number of structural nonzeros of (P, A), explicit zeros included.
+    /// Number of structural nonzeros of (P, A) of the last solve's problem, explicit zeros
+    /// included (of the unscreened problem before the first solve).
     pub fn nnz(&self) -> (usize, usize) {
-        (self.rowval_p.len(), self.rowval_a.len())
+        let (n, me) = (self.dims.variables, self.dims.equalities);
+        let k = self
+            .reduced
+            .as_ref()
+            .map_or(self.dims.inequalities, |r| r.kept.len());
+        let slacks = 2 * me + k;
+        (n * (n + 1) / 2 + slacks, n * (me + k + 2) + 2 * slacks)
+    }
+
+    /// Inequality rows given to Clarabel in the last solve (all before the first).
+    pub fn kept_rows(&self) -> usize {
+        self.reduced
+            .as_ref()
+            .map_or(self.dims.inequalities, |r| r.kept.len())
     }
 
     /// Drop the Clarabel solver; the next solve builds a new one (fresh equilibration).
     pub fn invalidate(&mut self) {
-        self.solver = None;
+        self.reduced = None;
     }
 
     /// Set H (n×n row-major; only symmetrised, (Hᵢⱼ + Hⱼᵢ)/2 is used) plus `shift`·I.
@@ -308,76 +369,44 @@ impl ElasticQp {
                 if r == j {
                     v += shift;
                 }
-                self.p_values[k] = v;
+                self.hessian_upper[k] = v;
                 k += 1;
             }
         }
-        self.dirty_p = true;
+        self.dirty.p = true;
     }
 
     /// Set the objective gradient g (length n).
     pub fn set_gradient(&mut self, gradient: &[f64]) {
-        let n = self.dims.variables;
-        self.q[..n].copy_from_slice(gradient);
-        self.dirty_q = true;
+        self.gradient.copy_from_slice(gradient);
+        self.dirty.q = true;
     }
 
     /// Set the elastic penalty ρ > 0 on all slacks.
     pub fn set_penalty(&mut self, rho: f64) {
-        let n = self.dims.variables;
-        self.q[n..].fill(rho);
-        self.dirty_q = true;
+        self.penalty = rho;
+        self.dirty.q = true;
     }
 
     /// Set the constraint Jacobians (row-major, m_e × n and m_i × n).
     pub fn set_jacobians(&mut self, jac_eq: &[f64], jac_ineq: &[f64]) {
-        let (n, me, mi) = (
-            self.dims.variables,
-            self.dims.equalities,
-            self.dims.inequalities,
-        );
-        assert_eq!(jac_eq.len(), me * n);
-        assert_eq!(jac_ineq.len(), mi * n);
-        let stride = me + mi + 2;
-        for j in 0..n {
-            let col = &mut self.a_values[j * stride..j * stride + me + mi];
-            for i in 0..me {
-                col[i] = jac_eq[i * n + j];
-            }
-            for i in 0..mi {
-                col[me + i] = jac_ineq[i * n + j];
-            }
-        }
-        self.dirty_a = true;
+        self.jac_eq.copy_from_slice(jac_eq);
+        self.jac_ineq.copy_from_slice(jac_ineq);
+        self.dirty.a = true;
     }
 
     /// Set the constraint constants c_eq, c_ineq of the linearisation.
     pub fn set_constraint_values(&mut self, c_eq: &[f64], c_ineq: &[f64]) {
-        let (me, mi) = (self.dims.equalities, self.dims.inequalities);
-        assert_eq!(c_eq.len(), me);
-        assert_eq!(c_ineq.len(), mi);
-        for i in 0..me {
-            self.b[i] = -c_eq[i];
-        }
-        for i in 0..mi {
-            self.b[me + i] = -c_ineq[i];
-        }
-        self.dirty_b = true;
+        self.c_eq.copy_from_slice(c_eq);
+        self.c_ineq.copy_from_slice(c_ineq);
+        self.dirty.b = true;
     }
 
     /// Set the box l ≤ d ≤ u (finite, l ≤ u; the caller merges bounds and trust region).
     pub fn set_step_box(&mut self, lower: &[f64], upper: &[f64]) {
-        let (n, me, mi) = (
-            self.dims.variables,
-            self.dims.equalities,
-            self.dims.inequalities,
-        );
-        let up = me + mi;
-        for j in 0..n {
-            self.b[up + j] = upper[j];
-            self.b[up + n + j] = -lower[j];
-        }
-        self.dirty_b = true;
+        self.step_lower.copy_from_slice(lower);
+        self.step_upper.copy_from_slice(upper);
+        self.dirty.b = true;
     }
 
     /// Solve the penalty QP with the current data.
@@ -456,26 +485,74 @@ impl ElasticQp {
             .expect("Clarabel settings built from validated QpSettings")
     }
 
-    fn matrices(&self, p_values: &[f64]) -> (CscMatrix<f64>, CscMatrix<f64>) {
-        let rows = self.b.len();
-        let p = CscMatrix::new(
-            self.nz,
-            self.nz,
-            self.colptr_p.clone(),
-            self.rowval_p.clone(),
-            p_values.to_vec(),
-        );
-        let a = CscMatrix::new(
-            rows,
-            self.nz,
-            self.colptr_a.clone(),
-            self.rowval_a.clone(),
-            self.a_values.clone(),
-        );
-        (p, a)
+    /// The inequality rows that can be active for some d in the box (all of them without
+    /// screening). A row is dropped only when its largest value over the box,
+    /// c_i + Σ_j max(J_ij l_j, J_ij u_j), is below −10⁻⁹·(1 + |c_i|).
+    fn screen(&self) -> Vec<usize> {
+        let (n, mi) = (self.dims.variables, self.dims.inequalities);
+        if !self.settings.screen_inactive_rows {
+            return (0..mi).collect();
+        }
+        (0..mi)
+            .filter(|&r| {
+                let row = &self.jac_ineq[r * n..(r + 1) * n];
+                let c = self.c_ineq[r];
+                let largest = row
+                    .iter()
+                    .zip(self.step_lower.iter().zip(&self.step_upper))
+                    .fold(c, |acc, (a, (l, u))| acc + (a * l).max(a * u));
+                largest >= -1e-9 * (1.0 + c.abs())
+            })
+            .collect()
     }
 
-    /// Push dirty buffers into Clarabel (or build it), then solve.
+    /// Fill the reduced problem's values from the full buffers.
+    fn fill(&self, reduced: &mut Reduced, which: Loaded) {
+        let (n, me) = (self.dims.variables, self.dims.equalities);
+        let k = reduced.kept.len();
+        let triangle = n * (n + 1) / 2;
+        match which {
+            Loaded::Feasibility => reduced.p_values[..triangle].fill(0.0),
+            _ => reduced.p_values[..triangle].copy_from_slice(&self.hessian_upper),
+        }
+        reduced.p_values[triangle..].fill(self.settings.slack_regularization);
+        match which {
+            Loaded::Feasibility => {
+                reduced.q[..n].fill(0.0);
+                reduced.q[n..].fill(1.0);
+            }
+            _ => {
+                reduced.q[..n].copy_from_slice(&self.gradient);
+                reduced.q[n..].fill(self.penalty);
+            }
+        }
+        let stride = me + k + 2;
+        for j in 0..n {
+            let col = &mut reduced.a_values[j * stride..j * stride + me + k];
+            for i in 0..me {
+                col[i] = self.jac_eq[i * n + j];
+            }
+            for (i, &r) in reduced.kept.iter().enumerate() {
+                col[me + i] = self.jac_ineq[r * n + j];
+            }
+        }
+        reduced.b.fill(0.0);
+        for i in 0..me {
+            reduced.b[i] = -self.c_eq[i];
+        }
+        for (i, &r) in reduced.kept.iter().enumerate() {
+            reduced.b[me + i] = -self.c_ineq[r];
+        }
+        let up = me + k;
+        for j in 0..n {
+            reduced.b[up + j] = self.step_upper[j];
+            reduced.b[up + n + j] = -self.step_lower[j];
+        }
+    }
+
+    /// Screen the rows, load the data into Clarabel (updating in place when the kept rows
+    /// are those of the last solve, else building a solver), solve, and copy the solution
+    /// back into the full layout.
     fn solve_loaded(&mut self, which: Loaded, time_limit: Option<Duration>) -> QpSolveInfo {
         let start = Instant::now();
         let limit = match (self.settings.time_limit, time_limit) {
@@ -483,30 +560,37 @@ impl ElasticQp {
             (Some(a), None) | (None, Some(a)) => a.as_secs_f64(),
             (None, None) => f64::INFINITY,
         };
-        let need_p = self.dirty_p || self.loaded != which;
-        let need_q = self.dirty_q || self.loaded != which;
-        let (p_vals, q_vals) = match which {
-            Loaded::Feasibility => (&self.p_values_feasibility, &self.q_feasibility),
-            _ => (&self.p_values, &self.q),
+        let (n, me, mi) = (
+            self.dims.variables,
+            self.dims.equalities,
+            self.dims.inequalities,
+        );
+        let kept = self.screen();
+        let mut reduced = match self.reduced.take() {
+            Some(r) if r.kept == kept => r,
+            _ => Reduced::new(n, me, kept),
         };
+        self.fill(&mut reduced, which);
         let mut updated = false;
-        if let Some(solver) = self.solver.as_mut()
+        let switched = reduced.loaded != which;
+        if let Some(solver) = reduced.solver.as_mut()
             && solver.is_data_update_allowed()
         {
+            let d = self.dirty;
             let mut ok = true;
-            if need_p {
-                ok &= solver.update_P(p_vals).is_ok();
+            if d.p || switched {
+                ok &= solver.update_P(&reduced.p_values).is_ok();
             }
-            if need_q {
-                ok &= solver.update_q(q_vals).is_ok();
+            if d.q || switched {
+                ok &= solver.update_q(&reduced.q).is_ok();
             }
-            if self.dirty_a {
-                ok &= solver.update_A(&self.a_values).is_ok();
+            if d.a {
+                ok &= solver.update_A(&reduced.a_values).is_ok();
             }
-            if self.dirty_b {
-                ok &= solver.update_b(&self.b).is_ok();
+            if d.b {
+                ok &= solver.update_b(&reduced.b).is_ok();
             }
-            if ok && limit != self.solver_time_limit {
+            if ok && limit != reduced.time_limit {
                 let mut s = solver.settings().clone();
                 s.time_limit = limit;
                 ok &= solver.update_settings(s).is_ok();
@@ -514,16 +598,14 @@ impl ElasticQp {
             updated = ok;
         }
         if !updated {
-            let (p, a) = self.matrices(p_vals);
+            let (p, a) = reduced.matrices();
             let settings = self.clarabel_settings(limit);
-            match DefaultSolver::new(&p, q_vals, &a, &self.b, &self.cones, settings) {
+            match DefaultSolver::new(&p, &reduced.q, &a, &reduced.b, &reduced.cones, settings) {
                 Ok(solver) => {
-                    self.solver = Some(solver);
+                    reduced.solver = Some(solver);
                     self.builds += 1;
-                    self.solver_time_limit = limit;
                 }
                 Err(_) => {
-                    self.solver = None;
                     self.last = QpSolveInfo {
                         status: QpStatus::SetupFailed,
                         iterations: 0,
@@ -533,25 +615,43 @@ impl ElasticQp {
                 }
             }
         }
-        self.solver_time_limit = limit;
-        self.dirty_p = false;
-        self.dirty_q = false;
-        self.dirty_a = false;
-        self.dirty_b = false;
-        self.loaded = which;
+        reduced.time_limit = limit;
+        reduced.loaded = which;
+        self.dirty = Dirty::default();
 
-        let solver = self.solver.as_mut().expect("solver built above");
+        let solver = reduced.solver.as_mut().expect("solver built above");
         solver.solve();
         let sol = &solver.solution;
-        self.z.copy_from_slice(&sol.x);
-        self.y.copy_from_slice(&sol.z);
+        // Back to the full layout: a dropped row has t = 0, μ = 0, and the multiplier of its
+        // t ≥ 0 row is the slack's cost (ρ, or 1 in the feasibility QP).
+        let k = reduced.kept.len();
+        self.z.fill(0.0);
+        self.y.fill(0.0);
+        let slack_cost = match which {
+            Loaded::Feasibility => 1.0,
+            Loaded::Penalty => self.penalty,
+        };
+        self.y[me + mi + 2 * n + 2 * me..].fill(slack_cost);
+        self.z[..n + 2 * me].copy_from_slice(&sol.x[..n + 2 * me]);
+        self.y[..me].copy_from_slice(&sol.z[..me]);
+        let (full_box, reduced_box) = (me + mi, me + k);
+        self.y[full_box..full_box + 2 * n + 2 * me]
+            .copy_from_slice(&sol.z[reduced_box..reduced_box + 2 * n + 2 * me]);
+        let (full_t, reduced_t) = (me + mi + 2 * n + 2 * me, me + k + 2 * n + 2 * me);
+        for (i, &r) in reduced.kept.iter().enumerate() {
+            self.z[n + 2 * me + r] = sol.x[n + 2 * me + i];
+            self.y[me + r] = sol.z[me + i];
+            self.y[full_t + r] = sol.z[reduced_t + i];
+        }
         let mut status = QpStatus::from_clarabel(sol.status);
+        let iterations = sol.iterations;
         if (status.is_solved() || status.is_inexact()) && !self.z.iter().all(|v| v.is_finite()) {
             status = QpStatus::NumericalError;
         }
+        self.reduced = Some(reduced);
         self.last = QpSolveInfo {
             status,
-            iterations: sol.iterations,
+            iterations,
             time: start.elapsed(),
         };
         self.last
@@ -644,6 +744,57 @@ mod tests {
         assert_eq!(qp.solve().status, QpStatus::Solved);
         close(qp.step()[0], 0.25);
         assert_eq!(qp.builds(), 1);
+    }
+
+    /// Screening drops the rows that hold everywhere in the box and gives the same optimum
+    /// (H positive definite, so the optimum is a single point) and multipliers.
+    #[test]
+    fn screening_keeps_the_optimum() {
+        // min ½‖d‖² + gᵀd over |dᵢ| ≤ 1 with d₁ + d₂ ≤ 0.5 (active), 10 rows d₁ − d₂ ≤ 3 + i
+        // (at most 2 over the box: never active) and d₂ ≤ 1 (active only at the box edge).
+        let solve = |screen: bool| {
+            let settings = QpSettings {
+                screen_inactive_rows: screen,
+                ..QpSettings::default()
+            };
+            let mut qp = ElasticQp::new(NlpDims::new(2, 0, 12), settings);
+            let mut jac = vec![1.0, 1.0];
+            let mut c = vec![-0.5];
+            for i in 0..10 {
+                jac.extend([1.0, -1.0]);
+                c.push(-(3.0 + i as f64));
+            }
+            jac.extend([0.0, 1.0]);
+            c.push(-1.0);
+            qp.set_hessian(&[1.0, 0.0, 0.0, 1.0], 0.0);
+            qp.set_gradient(&[-1.0, -2.0]);
+            qp.set_jacobians(&[], &jac);
+            qp.set_constraint_values(&[], &c);
+            qp.set_step_box(&[-1.0, -1.0], &[1.0, 1.0]);
+            qp.set_penalty(100.0);
+            assert_eq!(qp.solve().status, QpStatus::Solved);
+            let first = (
+                qp.step().to_vec(),
+                qp.ineq_multipliers().to_vec(),
+                qp.kept_rows(),
+            );
+            assert_eq!(qp.solve_feasibility().status, QpStatus::Solved);
+            first
+        };
+        let (d_all, mu_all, kept_all) = solve(false);
+        let (d, mu, kept) = solve(true);
+        assert_eq!((kept_all, kept), (12, 2));
+        // Unconstrained optimum (1, 2) projected onto d₁ + d₂ ≤ 0.5: d = (−0.25, 0.75), μ = 1.25.
+        close(d[0], -0.25);
+        close(d[1], 0.75);
+        close(mu[0], 1.25);
+        for (a, b) in d.iter().zip(&d_all) {
+            close(*a, *b);
+        }
+        for (a, b) in mu.iter().zip(&mu_all) {
+            close(*a, *b);
+        }
+        assert!(mu[1..11].iter().all(|m| *m == 0.0));
     }
 
     #[test]
