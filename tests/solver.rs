@@ -7,8 +7,8 @@
 
 use approx::assert_abs_diff_eq;
 use gaitmpc::solver::{
-    EvalLevel, EvaluationError, Multipliers, Nlp, NlpDims, NlpEval, SqpResult, SqpSettings,
-    SqpSolver, SqpStatus,
+    EvalLevel, EvaluationError, Multipliers, Nlp, NlpDims, NlpEval, QpSettings, SqpResult,
+    SqpSettings, SqpSolver, SqpStatus,
 };
 
 fn solver() -> SqpSolver {
@@ -888,6 +888,31 @@ fn acceptable_level_early_exit() {
     assert!(r.stats.kkt_residual <= 1e-2 && r.stats.kkt_residual > 1e-6);
     let full = solver().solve(&mut Pendulum::new(0.0, 0.0), &[0.0; PEND_N]);
     assert!(r.stats.iterations < full.stats.iterations);
+}
+
+/// QP row screening (only rows that can be active inside the trust-region box go to
+/// Clarabel) reaches the same optimum: the swing-up's Hessian is positive definite, so its
+/// optimum is one point.
+#[test]
+fn screened_qp_rows_reach_the_same_swing_up() {
+    let screened = SqpSettings {
+        qp: QpSettings {
+            screen_inactive_rows: true,
+            ..QpSettings::default()
+        },
+        ..SqpSettings::default()
+    };
+    let r = SqpSolver::new(screened)
+        .unwrap()
+        .solve(&mut Pendulum::new(0.0, 0.0), &[0.0; PEND_N]);
+    report("pendulum swing-up, screened QP rows", &r);
+    let full = solver().solve(&mut Pendulum::new(0.0, 0.0), &[0.0; PEND_N]);
+    assert_eq!(r.stats.status, SqpStatus::Converged);
+    assert!(r.stats.constraint_violation <= 1e-6);
+    assert_abs_diff_eq!(r.stats.objective, full.stats.objective, epsilon = 1e-6);
+    for (a, b) in r.x.iter().zip(&full.x) {
+        assert_abs_diff_eq!(*a, *b, epsilon = 1e-4);
+    }
 }
 
 /// A Hessian hook that produces NaN ends the solve with a status, at the last good point.
