@@ -355,7 +355,11 @@ impl MpcConfig {
             },
             costs: Costs {
                 single_support: SingleSupportCosts {
-                    step_length: 1.0e4,
+                    // 1e5, not 1e4, by measurement (docs/mpc.md): IC study 11 of 17 at the
+                    // target instead of 6, single-cycle suite 58 of 58 either way (steps within
+                    // 0.5 % instead of 4 %), five strides 19 instead of 22 of 30; 1e6: IC 12,
+                    // suite 53.
+                    step_length: 1.0e5,
                     forward_velocity: 1.0e3,
                     velocity_reference: VelocityReference::CenterOfMass,
                     duration: 1.0e4,
@@ -409,6 +413,9 @@ impl MpcConfig {
         c.mpc.recovery_iterations = 0;
         c.mpc.recovery_solves = 0;
         c.mpc.initial_guess_normal_moments = false;
+        // Its only single-support cost, next to the step-length equality; kept at the weight
+        // its studies were measured with (the default's is 1e5).
+        c.costs.single_support.step_length = 1.0e4;
         c.costs.single_support.effort = 0.0;
         c.costs.single_support.forward_velocity = 0.0;
         c.costs.single_support.end_posture = 0.0;
