@@ -18,9 +18,12 @@
 //! saddle-point system for all 24 right-hand sides, with the generated
 //! ∂(M a + h)/∂q, ∂h/∂q̇, ∂(J a)/∂q, ∂(J̇ q̇)/∂(q, q̇) and ∂(Jᵀλ)/∂q. They are exact.
 //!
-//! Drift: Baumgarte's terms damp constraint violations in the dynamics; [`InternalModel::project`]
-//! removes what integration error leaves (Gauss–Newton on φ(q) = φ₀, then the M-orthogonal
-//! projection of q̇ onto J q̇ = 0), so a simulated period drifts by less than 10⁻⁹ m.
+//! Drift: Baumgarte's terms damp constraint violations in the dynamics; after each step the
+//! closest-point map of [`InternalModel::transition_with_sensitivity`] removes what
+//! integration error leaves (closest q on φ(q) = φ₀, then the M-orthogonal projection of q̇
+//! onto J q̇ = 0), so a simulated period drifts by less than 10⁻⁹ m.
+//! [`InternalModel::project`] (Gauss–Newton minimum-norm corrections) brings a measured
+//! plant state, which may be far off the manifold, onto it.
 
 use crate::actuation::{Actuation, JointVector, NJ, coordinate_of_joint};
 use crate::model::{NQ, Vector, eom};
@@ -614,7 +617,10 @@ impl InternalModel {
     }
 
     /// One classical Runge–Kutta step of length `h` with torques `torque(t, x)`, followed by
-    /// the projection; returns false if the dynamics became singular or not finite.
+    /// the closest-point map back onto the manifold (that of
+    /// [`transition_with_sensitivity`](Self::transition_with_sensitivity), which the MPC's
+    /// prediction applies after each of its steps); returns false if the dynamics became
+    /// singular or not finite.
     pub fn step(
         &self,
         x: &mut State,
@@ -647,7 +653,7 @@ impl InternalModel {
         if !x.iter().all(|v| v.is_finite()) {
             return false;
         }
-        self.project(x);
+        self.transition_with_sensitivity(x, None);
         true
     }
 }

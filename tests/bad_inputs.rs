@@ -373,6 +373,23 @@ fn subject_show_rejects_every_bad_subject_and_condition() {
     );
 }
 
+/// Runs `args` with `--out out_dir -q` where `out_dir` (inside `tmp`) exists, and checks the
+/// refusal: exit 2, a message naming the folder and `--force`, nothing written beside it.
+fn assert_refuses_existing_folder(tmp: &Path, out_dir: &Path, args: &[&str]) {
+    let out_arg = out_dir.to_string_lossy().into_owned();
+    let mut full: Vec<&str> = args.to_vec();
+    full.extend(["--out", &out_arg, "-q"]);
+    let out = gait(&full);
+    let problems = rejected_problems(&out, &[out_arg.clone(), "--force".to_string()]);
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+    let name = out_dir.file_name().unwrap().to_string_lossy().into_owned();
+    assert_eq!(
+        entries(tmp),
+        [name],
+        "something was written beside the folder"
+    );
+}
+
 #[test]
 fn simulate_refuses_an_existing_out_folder_without_force() {
     let tmp = scratch("exists");
@@ -380,26 +397,7 @@ fn simulate_refuses_an_existing_out_folder_without_force() {
     std::fs::create_dir_all(out_dir.join("plots")).unwrap();
     std::fs::write(out_dir.join("summary.json"), "{\"status\": \"mine\"}\n").unwrap();
     std::fs::write(out_dir.join("plots/keep.txt"), "keep me\n").unwrap();
-    let out = gait(&[
-        "simulate",
-        "--out",
-        &out_dir.to_string_lossy(),
-        "--no-plots",
-        "-q",
-    ]);
-    let problems = rejected_problems(
-        &out,
-        &[
-            out_dir.to_string_lossy().into_owned(),
-            "--force".to_string(),
-        ],
-    );
-    assert!(problems.is_empty(), "{}", problems.join("\n"));
-    assert_eq!(
-        entries(&tmp),
-        ["run"],
-        "something was written beside the folder"
-    );
+    assert_refuses_existing_folder(&tmp, &out_dir, &["simulate", "--no-plots"]);
     assert_eq!(entries(&out_dir), ["plots", "summary.json"]);
     assert_eq!(
         std::fs::read_to_string(out_dir.join("summary.json")).unwrap(),
@@ -418,22 +416,7 @@ fn study_refuses_an_existing_out_folder_without_force() {
     let out_dir = tmp.join("study");
     std::fs::create_dir_all(&out_dir).unwrap();
     std::fs::write(out_dir.join("study.csv"), "mine\n").unwrap();
-    let out = gait(&[
-        "study",
-        "laguerre",
-        "--out",
-        &out_dir.to_string_lossy(),
-        "-q",
-    ]);
-    let problems = rejected_problems(
-        &out,
-        &[
-            out_dir.to_string_lossy().into_owned(),
-            "--force".to_string(),
-        ],
-    );
-    assert!(problems.is_empty(), "{}", problems.join("\n"));
-    assert_eq!(entries(&tmp), ["study"]);
+    assert_refuses_existing_folder(&tmp, &out_dir, &["study", "laguerre"]);
     assert_eq!(entries(&out_dir), ["study.csv"]);
     assert_eq!(
         std::fs::read_to_string(out_dir.join("study.csv")).unwrap(),

@@ -1037,10 +1037,13 @@ impl<'a> MpcProblem<'a> {
             ),
         };
         let end_time = self.rollout.times[last];
+        // Contact points per node, computed once for the costs and the constraint rows.
+        let mut cache: Vec<Option<PointCache>> = vec![None; n_nodes];
         // ---- targets ----
         match setup.kind {
             PeriodKind::SingleSupport => {
-                let mut r = self.heel_gap(last, &self.points(last), derivatives);
+                let end_points = *cache[last].insert(self.points(last));
+                let mut r = self.heel_gap(last, &end_points, derivatives);
                 r.value -= setup.step_length;
                 least_squares(
                     weights.single_support.step_length,
@@ -1215,7 +1218,6 @@ impl<'a> MpcProblem<'a> {
         // ---- constraints ----
         let eq_rows = std::mem::take(&mut self.eq_rows);
         let ineq_rows = std::mem::take(&mut self.ineq_rows);
-        let mut cache: Vec<Option<PointCache>> = vec![None; n_nodes];
         for (rows, values, jacobian) in [
             (&eq_rows, &mut out.c_eq, &mut out.jac_eq),
             (&ineq_rows, &mut out.c_ineq, &mut out.jac_ineq),

@@ -338,10 +338,7 @@ impl ElasticQp {
     /// included (of the unscreened problem before the first solve).
     pub fn nnz(&self) -> (usize, usize) {
         let (n, me) = (self.dims.variables, self.dims.equalities);
-        let k = self
-            .reduced
-            .as_ref()
-            .map_or(self.dims.inequalities, |r| r.kept.len());
+        let k = self.kept_rows();
         let slacks = 2 * me + k;
         (n * (n + 1) / 2 + slacks, n * (me + k + 2) + 2 * slacks)
     }
