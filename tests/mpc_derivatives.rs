@@ -72,3 +72,18 @@ fn single_support_derivatives_match_finite_differences() {
     eprintln!("single support: worst relative error {error:.2e} ({at})");
     assert!(error < 1e-6, "{error:e}: {at}");
 }
+
+/// The same single support with the stance heel's ground row soft (`soft_stance_heel`): after
+/// the predicted heel-off the heel's rows enter the objective as squared hinges.
+#[test]
+fn single_support_derivatives_with_the_soft_stance_heel() {
+    let mut config = MpcConfig::default_preset();
+    config.mpc.single_support_switches = true;
+    config.constraints.soft_stance_heel = true;
+    let prepared = prepared(config);
+    let state =
+        gaitmpc::study::first_table_4_1_toe_off(&prepared).expect("a reachable toe-off pose");
+    let (error, at) = worst_error(&prepared, 1, &state);
+    eprintln!("single support, soft stance heel: worst relative error {error:.2e} ({at})");
+    assert!(error < 1e-6, "{error:e}: {at}");
+}

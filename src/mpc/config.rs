@@ -267,6 +267,14 @@ pub struct ConstraintSettings {
     /// the foot down early, a local optimum of the first solve of a period.
     #[serde(default)]
     pub min_step_fraction: f64,
+    /// Single support: the heel of a stance foot on its toe is kept above the ground by a soft
+    /// row (penalised, 1 cm costing as much as a joint 1 rad out of range; docs/mpc.md)
+    /// instead of a hard one. The compliant plant may put that heel down again, the
+    /// prediction cannot (it has no toe-to-flat switch), so with a rigid ankle orthosis the
+    /// hard row can make a plan locally infeasible. Default false (measured: the AFO runs
+    /// walk more of five strides with it, the normal ones fewer).
+    #[serde(default)]
+    pub soft_stance_heel: bool,
     /// Largest speed of the swing heel (each of forward and downward) at heel strike (m/s).
     /// Default 1.0, chosen by measurement: with 5.0 (no bound in effect) hard landings made the
     /// compliant heel bounce and the trailing foot lift at once; the six 5-stride runs
@@ -390,6 +398,7 @@ impl MpcConfig {
                 ground_tolerance_m: 0.003,
                 step_length_equality: false,
                 min_step_fraction: 0.0,
+                soft_stance_heel: false,
                 heel_strike_speed_mps: 1.0,
                 toe_off_rule: ToeOffRule::LagToeUnloadedLeadToeDown,
                 joint_limits: true,

@@ -599,9 +599,12 @@ impl<'a> PeriodController<'a> {
         let config = self.config;
         let x0 = self.pinned_state(state);
         let min_end = t0 + config.mpc.min_horizon_s;
-        if !first && self.law.plan.end_time < min_end {
+        let overdue = t0 > self.law.plan.end_time + config.mpc.control_window_s;
+        if !first && self.law.plan.end_time < min_end && !overdue {
             // The planned event is less than a minimum horizon away: keep the plan and let the
-            // plant reach its event (a receding end would postpone it step after step).
+            // plant reach its event (a receding end would postpone it step after step). Once
+            // the plant has run a whole control window past the planned event without it,
+            // the plan is stale: re-plan to an event a minimum horizon ahead.
             return StepStats {
                 t: t0,
                 horizon_steps: 0,
@@ -873,11 +876,12 @@ fn debug_sqp(
     );
     for h in &result.history {
         eprintln!(
-            "  it {:2} f {:.5e} viol {:.2e} kkt {:.2e} radius {:.2e} step {:.2e} pred {:.2e} act {:.2e} ratio {:.2} acc {} soc {} qp {} qpit {} {:?}",
+            "  it {:2} f {:.5e} viol {:.2e} kkt {:.2e} nu {:.1e} radius {:.2e} step {:.2e} pred {:.2e} act {:.2e} ratio {:.2} acc {} soc {} qp {} qpit {} {:?}",
             h.iteration,
             h.objective,
             h.constraint_violation,
             h.kkt_residual,
+            h.penalty,
             h.trust_radius,
             h.step_norm,
             h.predicted_decrease,

@@ -213,6 +213,11 @@ enum RowSpec {
         point: usize,
         swing_heel: Option<bool>,
     },
+    /// `(floor − y_heel)/STANCE_HEEL_SCALE_M ≤ 0` for the heel of a single support's stance
+    /// foot while it is not pinned (the foot on its toe), soft: the compliant plant may put
+    /// that heel down again, which the prediction (no toe-to-flat switch) cannot, so a hard
+    /// row can make the plan locally infeasible.
+    StanceHeelAbove { node: usize, point: usize },
     /// `sign·θ − bound ≤ 0` for the joint's normal range.
     JointAbove {
         node: usize,
@@ -257,6 +262,7 @@ impl RowSpec {
         matches!(
             self,
             RowSpec::JointAbove { .. }
+                | RowSpec::StanceHeelAbove { .. }
                 | RowSpec::VelocityBound { .. }
                 | RowSpec::Unloading { .. }
                 | RowSpec::VelocityAt { .. }
@@ -326,6 +332,10 @@ pub struct MpcProblem<'a> {
 /// Weight of the squared-hinge penalty on soft inequality rows (per unit² of
 /// the scaled row value).
 const SOFT_WEIGHT: f64 = 1.0e3;
+
+/// Length scale of the soft stance-heel row (m): a heel 1 cm into the ground costs
+/// `SOFT_WEIGHT` per node.
+const STANCE_HEEL_SCALE_M: f64 = 0.01;
 
 /// Contact point positions and Jacobians at one node, computed once per evaluation.
 type PointCache = ([[f64; 2]; 4], [[f64; NQ]; 8]);
@@ -636,6 +646,7 @@ impl<'a> MpcProblem<'a> {
             }
         }
         let stride = c.path_node_stride;
+        let soft_stance_heel = c.soft_stance_heel;
         for &(first, n, topology) in &segments {
             for local in (1..=n).filter(|k| k % stride == 0 || *k == 1 || *k == n) {
                 let k = first + local;
@@ -651,6 +662,13 @@ impl<'a> MpcProblem<'a> {
                     // At heel strike the heel's height is an equality; the toe stays up by
                     // its clearance, so the heel lands first.
                     if clearance == Some(true) && k == last {
+                        continue;
+                    }
+                    if soft_stance_heel
+                        && setup.kind == PeriodKind::SingleSupport
+                        && point == heel(setup.lead)
+                    {
+                        ineq.push(RowSpec::StanceHeelAbove { node: k, point });
                         continue;
                     }
                     ineq.push(RowSpec::Above {
@@ -1377,6 +1395,23 @@ impl<'a> MpcProblem<'a> {
                     }
                 }
                 Row { value, gradient: g }
+            }
+            RowSpec::StanceHeelAbove { node, point } => {
+                let mut row = self.raw_row(
+                    &RowSpec::Above {
+                        node: *node,
+                        point: *point,
+                        swing_heel: None,
+                    },
+                    end_time,
+                    derivatives,
+                    cache,
+                );
+                row.value /= STANCE_HEEL_SCALE_M;
+                row.gradient
+                    .iter_mut()
+                    .for_each(|g| *g /= STANCE_HEEL_SCALE_M);
+                row
             }
             RowSpec::JointAbove { node, joint, sign } => {
                 let i = coordinate_of_joint(*joint);
