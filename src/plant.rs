@@ -145,14 +145,7 @@ struct Points {
 impl Plant {
     /// Total mass of the model (kg): the sum of the segment masses.
     pub fn total_mass(&self) -> f64 {
-        let p = &self.model().params;
-        p.hat_mass
-            + p.thigh_r_mass
-            + p.thigh_l_mass
-            + p.shank_r_mass
-            + p.shank_l_mass
-            + p.foot_r_mass
-            + p.foot_l_mass
+        crate::model::total_mass(&self.model().params)
     }
 
     /// A plant for `model` with the given actuation and contact.

@@ -31,15 +31,7 @@ fn plant(settings: PlantSettings) -> Plant {
 }
 
 fn body_weight(plant: &Plant) -> f64 {
-    let p = &plant.model().params;
-    let mass = p.hat_mass
-        + p.thigh_r_mass
-        + p.thigh_l_mass
-        + p.shank_r_mass
-        + p.shank_l_mass
-        + p.foot_r_mass
-        + p.foot_l_mass;
-    mass * p.gravity
+    plant.total_mass() * plant.model().params.gravity
 }
 
 #[test]

@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use gaitmpc::export::mot::{COLUMNS, MotMapping, parse_mot};
-use gaitmpc::model::{NQ, eom, reference_model};
+use gaitmpc::model::{NQ, eom, reference_model, total_mass};
 
 const COORDINATES: [&str; NQ] = [
     "x",
@@ -41,16 +41,6 @@ fn out_dir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
-}
-
-fn body_mass(p: &eom::Params) -> f64 {
-    p.hat_mass
-        + p.thigh_r_mass
-        + p.thigh_l_mass
-        + p.shank_r_mass
-        + p.shank_l_mass
-        + p.foot_r_mass
-        + p.foot_l_mass
 }
 
 /// The pose at time t (s): the hip moves forward at 1.2 m/s, the legs swing in antiphase.
@@ -98,7 +88,7 @@ fn trajectory_csv(p: &eom::Params) -> String {
         let _ = write!(out, ",f_{pt}_x_n,f_{pt}_y_n");
     }
     out.push_str(",com_x_m,com_y_m,com_vx_mps,com_vy_mps\n");
-    let weight = body_mass(p) * p.gravity;
+    let weight = total_mass(p) * p.gravity;
     for t in times() {
         let a = 2.0 * PI * t;
         let q = pose(p, t);
@@ -175,7 +165,7 @@ fn parameters_json(params: &eom::Params) -> String {
         "subject": "subject2",
         "subject_file": "subjects/subject2.toml",
         "condition": "normal",
-        "body_mass_kg": body_mass(params),
+        "body_mass_kg": total_mass(params),
         "parameters": map,
     }))
     .unwrap()

@@ -17,6 +17,17 @@ pub type Vector = [f64; NQ];
 /// A matrix over the coordinates, row-major.
 pub type Matrix = [[f64; NQ]; NQ];
 
+/// Total mass of the model (kg): the sum of its seven segment masses.
+pub fn total_mass(params: &eom::Params) -> f64 {
+    params.hat_mass
+        + params.thigh_r_mass
+        + params.thigh_l_mass
+        + params.shank_r_mass
+        + params.shank_l_mass
+        + params.foot_r_mass
+        + params.foot_l_mass
+}
+
 /// The model of a subject in a condition, with the subject module's parameters
 /// (thesis Appendix B script, Winter's COM locations).
 pub fn subject_model(
