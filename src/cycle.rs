@@ -17,7 +17,9 @@ use crate::mpc::{
 };
 use crate::plant::{Plant, PlantSample, PlantState};
 use crate::subject::normative::AngleBands;
-use crate::subject::{ClinicalOptions, JointKind, Side, clinical_deg_to_model};
+use crate::subject::{
+    ClinicalOptions, JointKind, Side, clinical_deg_to_model, clinical_range_to_model,
+};
 use nalgebra::{DMatrix, DVector};
 
 /// What a cycle aims at.
@@ -459,7 +461,27 @@ pub fn period_setup(
         PeriodKind::DoubleSupport => points[heel(lead)][1].min(0.0),
         PeriodKind::SingleSupport => 0.0,
     };
-    let joint_ranges = std::array::from_fn(|j| plant.actuation.joint(j).normal_range_rad);
+    let mut joint_ranges: [[f64; 2]; crate::actuation::NJ] =
+        std::array::from_fn(|j| plant.actuation.joint(j).normal_range_rad);
+    if kind == PeriodKind::SingleSupport {
+        // The swing leg's own bounds (soft rows, like the normal ranges). Knee and ankle
+        // angles carry no clinical offset, so the default clinical options serve.
+        let clinical = ClinicalOptions::default();
+        let swing = crate::mpc::law::other(lead);
+        let c = &config.constraints;
+        if c.swing_knee_flexion_max_deg > 0.0 {
+            // Knee flexion is negative in the model: the flexion bound is the lower one.
+            let knee = crate::mpc::law::joint_index(JointKind::Knee, swing);
+            let bound =
+                clinical_deg_to_model(JointKind::Knee, c.swing_knee_flexion_max_deg, &clinical);
+            joint_ranges[knee][0] = joint_ranges[knee][0].max(bound);
+        }
+        let ankle = crate::mpc::law::joint_index(JointKind::Ankle, swing);
+        let [lo, hi] =
+            clinical_range_to_model(JointKind::Ankle, c.swing_ankle_range_deg, &clinical);
+        joint_ranges[ankle][0] = joint_ranges[ankle][0].max(lo);
+        joint_ranges[ankle][1] = joint_ranges[ankle][1].min(hi);
+    }
     PeriodSetup {
         kind,
         lead,

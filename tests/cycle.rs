@@ -166,3 +166,47 @@ fn walk_ratio_relation_round_trips() {
     // DS takes 10 % of the cycle, so SS takes 40 %.
     assert!((DOUBLE_SUPPORT_FRACTION - 0.10).abs() < 1e-12);
 }
+
+/// The swing-leg bounds tighten the swing knee's and ankle's ranges in single support only,
+/// inside the normal ranges, in the model's convention (knee flexion negative).
+#[test]
+fn swing_bounds_tighten_the_swing_legs_ranges() {
+    let mut config = MpcConfig::default_preset();
+    config.constraints.swing_knee_flexion_max_deg = 70.0;
+    config.constraints.swing_ankle_range_deg = [-25.0, 10.0];
+    let prepared = prepared("subject2", config.clone());
+    let default = prepared_default_ranges();
+    let setup = |kind| {
+        cycle::period_setup(
+            &prepared.plant,
+            &config,
+            &prepared.targets,
+            &prepared.initial,
+            kind,
+            Side::Left,
+            0.4,
+            prepared.plant.total_mass(),
+        )
+    };
+    let single = setup(PeriodKind::SingleSupport);
+    let double = setup(PeriodKind::DoubleSupport);
+    // Joint order hip, knee, ankle, right then left; the right leg swings in SS1.
+    let (knee_r, ankle_r, knee_l) = (1, 2, 4);
+    assert!((single.joint_ranges[knee_r][0] - (-70f64).to_radians()).abs() < 1e-12);
+    assert_eq!(single.joint_ranges[knee_r][1], default[knee_r][1]);
+    assert!((single.joint_ranges[ankle_r][0] - (-25f64).to_radians()).abs() < 1e-12);
+    assert!((single.joint_ranges[ankle_r][1] - 10f64.to_radians()).abs() < 1e-12);
+    assert_eq!(
+        single.joint_ranges[knee_l], default[knee_l],
+        "the stance knee keeps its range"
+    );
+    assert_eq!(
+        double.joint_ranges, default,
+        "double support keeps the normal ranges"
+    );
+}
+
+fn prepared_default_ranges() -> [[f64; 2]; 6] {
+    let prepared = prepared("subject2", MpcConfig::default_preset());
+    std::array::from_fn(|j| prepared.plant.actuation.joint(j).normal_range_rad)
+}

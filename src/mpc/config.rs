@@ -137,6 +137,10 @@ pub struct MpcSettings {
     pub screen_qp_rows: bool,
 }
 
+fn any_ankle_angle() -> [f64; 2] {
+    [-90.0, 90.0]
+}
+
 fn recovery_iterations() -> usize {
     40
 }
@@ -275,6 +279,19 @@ pub struct ConstraintSettings {
     /// walk more of five strides with it, the normal ones fewer).
     #[serde(default)]
     pub soft_stance_heel: bool,
+    /// Single support: the largest knee flexion of the swing leg (clinical degrees), a soft
+    /// row like the normal ranges; 0 = the joint's normal range only. Normal gait peaks at
+    /// about 60–65° in initial/mid swing (Perry & Burnfield 2010, ch. 4; Winter 1991); without
+    /// a swing bound the plans flex the swing knee to 120–140°, the normal range's end
+    /// (docs/mpc.md).
+    #[serde(default)]
+    pub swing_knee_flexion_max_deg: f64,
+    /// Single support: the swing ankle's range [plantarflexion, dorsiflexion] (clinical
+    /// degrees, dorsiflexion positive), soft, within the joint's normal range; the default
+    /// [−90, 90] leaves the normal range alone. Normal gait: about −20° at toe-off, back to
+    /// neutral by mid swing (Perry & Burnfield 2010).
+    #[serde(default = "any_ankle_angle")]
+    pub swing_ankle_range_deg: [f64; 2],
     /// Largest speed of the swing heel (each of forward and downward) at heel strike (m/s).
     /// Default 1.0, chosen by measurement: with 5.0 (no bound in effect) hard landings made the
     /// compliant heel bounce and the trailing foot lift at once; the six 5-stride runs
@@ -399,6 +416,8 @@ impl MpcConfig {
                 step_length_equality: false,
                 min_step_fraction: 0.0,
                 soft_stance_heel: false,
+                swing_knee_flexion_max_deg: 0.0,
+                swing_ankle_range_deg: any_ankle_angle(),
                 heel_strike_speed_mps: 1.0,
                 toe_off_rule: ToeOffRule::LagToeUnloadedLeadToeDown,
                 joint_limits: true,
@@ -529,7 +548,7 @@ impl MpcConfig {
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
         // (field, value, lowest, highest, unit), checked in this order.
         #[rustfmt::skip]
-        let ranges: [(&str, f64, f64, f64, &str); 43] = [
+        let ranges: [(&str, f64, f64, f64, &str); 44] = [
             ("mpc.internal_step_s", m.internal_step_s, 1e-4, 0.05, "s"),
             ("mpc.control_window_s", m.control_window_s, m.internal_step_s, 0.2, "s"),
             ("mpc.basis_functions", m.basis_functions as f64, 4.0, 40.0, ""),
@@ -572,10 +591,39 @@ impl MpcConfig {
             ("constraints.limit_node_stride", c.limit_node_stride as f64, 1.0, 100.0, ""),
             ("constraints.ground_tolerance_m", c.ground_tolerance_m, 0.0, 0.02, "m"),
             ("constraints.min_step_fraction", c.min_step_fraction, 0.0, 1.0, ""),
+            ("constraints.swing_knee_flexion_max_deg", c.swing_knee_flexion_max_deg, 0.0, 140.0, "deg"),
             ("targets.upward_velocity_mps", self.targets.upward_velocity_mps, -1.0, 1.0, "m/s"),
         ];
         for (field, value, lowest, highest, unit) in ranges {
             check_range(ctx, field, value, lowest, highest, unit)?;
+        }
+        {
+            let [plantar, dorsi] = c.swing_ankle_range_deg;
+            check_range(
+                ctx,
+                "constraints.swing_ankle_range_deg[0]",
+                plantar,
+                -90.0,
+                90.0,
+                "deg",
+            )?;
+            check_range(
+                ctx,
+                "constraints.swing_ankle_range_deg[1]",
+                dorsi,
+                -90.0,
+                90.0,
+                "deg",
+            )?;
+            if plantar >= dorsi {
+                return Err(ctx
+                    .error(
+                        InputErrorKind::Inconsistent,
+                        "constraints.swing_ankle_range_deg",
+                    )
+                    .value(format!("[{plantar}, {dorsi}]"))
+                    .allowed("[lower, upper] with lower < upper"));
+            }
         }
         if s.step_length + s.effort + s.com_work + s.fatigue == 0.0
             && !self.constraints.step_length_equality
@@ -653,6 +701,13 @@ fn check_schema(
                 true
             }
             (V::String(_), V::String(_)) | (V::Boolean(_), V::Boolean(_)) => true,
+            (V::Array(preset), V::Array(user)) => {
+                user.len() == preset.len()
+                    && preset.iter().all(|v| matches!(v, V::Float(_)))
+                    && user
+                        .iter()
+                        .all(|v| matches!(v, V::Float(_) | V::Integer(_)))
+            }
             _ => false,
         };
         if !compatible {
@@ -662,6 +717,7 @@ fn check_schema(
                 V::Integer(_) => "a whole number (a non-negative integer)",
                 V::String(_) => "a string",
                 V::Boolean(_) => "true or false",
+                V::Array(preset) if preset.len() == 2 => "an array of two numbers",
                 _ => "a value of the preset's type",
             };
             return Err(ctx

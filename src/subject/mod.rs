@@ -39,7 +39,10 @@ pub use anthropometry::{
     Stat, Subject,
 };
 pub use condition::Condition;
-pub use convention::{ClinicalOptions, JointKind, clinical_deg_to_model, model_to_clinical_deg};
+pub use convention::{
+    ClinicalOptions, JointKind, clinical_deg_to_model, clinical_range_to_model,
+    model_to_clinical_deg,
+};
 pub use error::{InputError, InputErrorKind};
 pub(crate) use error::{SourceContext, check_range};
 pub use names::{Joint, Segment, SegmentKind, Side};
