@@ -118,6 +118,14 @@ pub struct MpcSettings {
     /// is in trouble).
     #[serde(default = "recovery_solves")]
     pub recovery_solves: usize,
+    /// Solve a period's second step like its first (the default trust region, the recovery
+    /// iteration cap, the first step's wall-time cap) instead of from the previous step's
+    /// trust region with `step_iterations`: it meets the largest model–plant mismatch, the
+    /// plant's compliant impact against the prediction's plastic one just after a heel strike
+    /// (measured: warm starts infeasible by 2 body weights that 8 iterations from the carried
+    /// trust radius 1e-3 could not repair; docs/mpc.md).
+    #[serde(default)]
+    pub fresh_second_step: bool,
     /// Initial guess of every basis coefficient at a period's first step (N·m); 0 by default.
     /// The thesis's Fig. 4.7 scales its Laguerre initial guess by 1 and 100
     /// (`gait study actuation`).
@@ -364,6 +372,7 @@ impl MpcConfig {
                 apply_improving_plans: false,
                 recovery_iterations: 40,
                 recovery_solves: 6,
+                fresh_second_step: true,
                 initial_coefficient_nm: 0.0,
                 initial_guess_normal_moments: true,
                 screen_qp_rows: false,
@@ -440,6 +449,7 @@ impl MpcConfig {
         c.mpc.double_support_joints = DoubleSupportJoints::Thesis;
         c.mpc.recovery_iterations = 0;
         c.mpc.recovery_solves = 0;
+        c.mpc.fresh_second_step = false;
         c.mpc.initial_guess_normal_moments = false;
         // Its only single-support cost, next to the step-length equality; kept at the weight
         // its studies were measured with (the default's is 1e5).

@@ -218,6 +218,9 @@ pub struct PeriodController<'a> {
     first_plan: Option<(Vec<f64>, f64)>,
     /// Recovery solves still allowed in this period.
     recovery_solves_left: usize,
+    /// This step is the period's second: solved like a first (fresh trust region, more
+    /// iterations), as it meets the largest model–plant mismatch (just after an impact).
+    fresh_step: bool,
 }
 
 /// Largest constraint violation of an unconverged result that is still applied (scaled rows:
@@ -340,6 +343,7 @@ impl<'a> PeriodController<'a> {
             seed: None,
             first_plan: None,
             recovery_solves_left: config.mpc.recovery_solves,
+            fresh_step: false,
         }
     }
 
@@ -375,6 +379,7 @@ impl<'a> PeriodController<'a> {
                     state,
                 );
             }
+            self.fresh_step = steps.len() == 1 && self.config.mpc.fresh_second_step;
             let stats = self.plan_step(state, first);
             first = false;
             steps.push(stats);
@@ -670,6 +675,11 @@ impl<'a> PeriodController<'a> {
         let started = Instant::now();
         let iterations = if first {
             config.mpc.first_step_iterations
+        } else if self.fresh_step {
+            config
+                .mpc
+                .recovery_iterations
+                .max(config.mpc.step_iterations)
         } else {
             config.mpc.step_iterations
         };
@@ -721,7 +731,7 @@ impl<'a> PeriodController<'a> {
                     iterations
                 },
             );
-            if first || recovery {
+            if first || recovery || self.fresh_step {
                 settings.max_wall_time =
                     Some(Duration::from_secs_f64(config.mpc.step_wall_time_s * 4.0));
             } else if let Some((radius, penalty)) = self.solver_state {
