@@ -3,9 +3,10 @@
 
 use gaitmpc::cycle::{self, DOUBLE_SUPPORT_FRACTION};
 use gaitmpc::evaluation::EventKind;
+use gaitmpc::mpc::law::joint_index;
 use gaitmpc::mpc::{MpcConfig, PeriodEnd, PeriodKind, VelocityReference};
 use gaitmpc::run::{self, Inputs, RunStatus};
-use gaitmpc::subject::{AngleSource, Side, normative};
+use gaitmpc::subject::{AngleSource, JointKind, Side, normative};
 
 fn prepared(subject: &str, config: MpcConfig) -> run::Prepared {
     let subject = gaitmpc::subject::builtin_subject(subject).expect("builtin subject");
@@ -175,7 +176,8 @@ fn swing_bounds_tighten_the_swing_legs_ranges() {
     config.constraints.swing_knee_flexion_max_deg = 70.0;
     config.constraints.swing_ankle_range_deg = [-25.0, 10.0];
     let prepared = prepared("subject2", config.clone());
-    let default = prepared_default_ranges();
+    let default: [[f64; 2]; 6] =
+        std::array::from_fn(|j| prepared.plant.actuation.joint(j).normal_range_rad);
     let setup = |kind| {
         cycle::period_setup(
             &prepared.plant,
@@ -190,8 +192,10 @@ fn swing_bounds_tighten_the_swing_legs_ranges() {
     };
     let single = setup(PeriodKind::SingleSupport);
     let double = setup(PeriodKind::DoubleSupport);
-    // Joint order hip, knee, ankle, right then left; the right leg swings in SS1.
-    let (knee_r, ankle_r, knee_l) = (1, 2, 4);
+    // The right leg swings in SS1.
+    let knee_r = joint_index(JointKind::Knee, Side::Right);
+    let ankle_r = joint_index(JointKind::Ankle, Side::Right);
+    let knee_l = joint_index(JointKind::Knee, Side::Left);
     assert!((single.joint_ranges[knee_r][0] - (-70f64).to_radians()).abs() < 1e-12);
     assert_eq!(single.joint_ranges[knee_r][1], default[knee_r][1]);
     assert!((single.joint_ranges[ankle_r][0] - (-25f64).to_radians()).abs() < 1e-12);
@@ -204,9 +208,4 @@ fn swing_bounds_tighten_the_swing_legs_ranges() {
         double.joint_ranges, default,
         "double support keeps the normal ranges"
     );
-}
-
-fn prepared_default_ranges() -> [[f64; 2]; 6] {
-    let prepared = prepared("subject2", MpcConfig::default_preset());
-    std::array::from_fn(|j| prepared.plant.actuation.joint(j).normal_range_rad)
 }

@@ -59,16 +59,23 @@ fn double_support_derivatives_at_the_default_first_plan() {
     assert!(error < 1e-6, "{error:e}: {at}");
 }
 
+/// Worst error of the single support from the first Table 4.1 toe-off pose, with the
+/// heel-off switch predicted and `adjust` applied to the default configuration.
+fn single_support_error(adjust: impl FnOnce(&mut MpcConfig)) -> (f64, String) {
+    let mut config = MpcConfig::default_preset();
+    config.mpc.single_support_switches = true;
+    adjust(&mut config);
+    let prepared = prepared(config);
+    let state =
+        gaitmpc::study::first_table_4_1_toe_off(&prepared).expect("a reachable toe-off pose");
+    worst_error(&prepared, 1, &state)
+}
+
 /// With the stance foot flat and the heel-off switch predicted, the decision vector holds the
 /// heel-off time and the end time; the state jump at the switch is differentiated exactly.
 #[test]
 fn single_support_derivatives_match_finite_differences() {
-    let mut config = MpcConfig::default_preset();
-    config.mpc.single_support_switches = true;
-    let prepared = prepared(config);
-    let state =
-        gaitmpc::study::first_table_4_1_toe_off(&prepared).expect("a reachable toe-off pose");
-    let (error, at) = worst_error(&prepared, 1, &state);
+    let (error, at) = single_support_error(|_| {});
     eprintln!("single support: worst relative error {error:.2e} ({at})");
     assert!(error < 1e-6, "{error:e}: {at}");
 }
@@ -77,13 +84,7 @@ fn single_support_derivatives_match_finite_differences() {
 /// the predicted heel-off the heel's rows enter the objective as squared hinges.
 #[test]
 fn single_support_derivatives_with_the_soft_stance_heel() {
-    let mut config = MpcConfig::default_preset();
-    config.mpc.single_support_switches = true;
-    config.constraints.soft_stance_heel = true;
-    let prepared = prepared(config);
-    let state =
-        gaitmpc::study::first_table_4_1_toe_off(&prepared).expect("a reachable toe-off pose");
-    let (error, at) = worst_error(&prepared, 1, &state);
+    let (error, at) = single_support_error(|c| c.constraints.soft_stance_heel = true);
     eprintln!("single support, soft stance heel: worst relative error {error:.2e} ({at})");
     assert!(error < 1e-6, "{error:e}: {at}");
 }

@@ -218,9 +218,6 @@ pub struct PeriodController<'a> {
     first_plan: Option<(Vec<f64>, f64)>,
     /// Recovery solves still allowed in this period.
     recovery_solves_left: usize,
-    /// This step is the period's second: solved like a first (fresh trust region, more
-    /// iterations), as it meets the largest model–plant mismatch (just after an impact).
-    fresh_step: bool,
 }
 
 /// Largest constraint violation of an unconverged result that is still applied (scaled rows:
@@ -343,7 +340,6 @@ impl<'a> PeriodController<'a> {
             seed: None,
             first_plan: None,
             recovery_solves_left: config.mpc.recovery_solves,
-            fresh_step: false,
         }
     }
 
@@ -379,8 +375,9 @@ impl<'a> PeriodController<'a> {
                     state,
                 );
             }
-            self.fresh_step = steps.len() == 1 && self.config.mpc.fresh_second_step;
-            let stats = self.plan_step(state, first);
+            // The second step meets the largest model–plant mismatch (just after an impact).
+            let fresh = steps.len() == 1 && self.config.mpc.fresh_second_step;
+            let stats = self.plan_step(state, first, fresh);
             first = false;
             steps.push(stats);
             // Apply one control window.
@@ -498,7 +495,7 @@ impl<'a> PeriodController<'a> {
     /// the plan applied to the controller, and the plan's diagnostics at the result.
     pub fn open_loop(&mut self, state: &PlantState) -> (StepStats, Option<PlanDiagnostics>) {
         self.diagnose = true;
-        let stats = self.plan_step(state, true);
+        let stats = self.plan_step(state, true, false);
         self.diagnose = false;
         (stats, self.diagnostics.take())
     }
@@ -598,8 +595,10 @@ impl<'a> PeriodController<'a> {
         (problem.rollout_nodes(), dims.variables, times)
     }
 
-    /// One MPC step at the plant's current state: re-plan and keep or replace the plan.
-    fn plan_step(&mut self, state: &PlantState, first: bool) -> StepStats {
+    /// One MPC step at the plant's current state: re-plan and keep or replace the plan. The
+    /// step is a period's `first`, a `fresh` one (solved like a first: default trust region,
+    /// the recovery iteration cap, the first step's wall-time cap), or a continuing one.
+    fn plan_step(&mut self, state: &PlantState, first: bool, fresh: bool) -> StepStats {
         let t0 = state.t;
         let config = self.config;
         let x0 = self.pinned_state(state);
@@ -675,7 +674,7 @@ impl<'a> PeriodController<'a> {
         let started = Instant::now();
         let iterations = if first {
             config.mpc.first_step_iterations
-        } else if self.fresh_step {
+        } else if fresh {
             config
                 .mpc
                 .recovery_iterations
@@ -731,7 +730,7 @@ impl<'a> PeriodController<'a> {
                     iterations
                 },
             );
-            if first || recovery || self.fresh_step {
+            if first || recovery || fresh {
                 settings.max_wall_time =
                     Some(Duration::from_secs_f64(config.mpc.step_wall_time_s * 4.0));
             } else if let Some((radius, penalty)) = self.solver_state {

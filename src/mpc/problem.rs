@@ -646,7 +646,6 @@ impl<'a> MpcProblem<'a> {
             }
         }
         let stride = c.path_node_stride;
-        let soft_stance_heel = c.soft_stance_heel;
         for &(first, n, topology) in &segments {
             for local in (1..=n).filter(|k| k % stride == 0 || *k == 1 || *k == n) {
                 let k = first + local;
@@ -664,7 +663,7 @@ impl<'a> MpcProblem<'a> {
                     if clearance == Some(true) && k == last {
                         continue;
                     }
-                    if soft_stance_heel
+                    if c.soft_stance_heel
                         && setup.kind == PeriodKind::SingleSupport
                         && point == heel(setup.lead)
                     {
