@@ -232,14 +232,25 @@ pub fn consistent_velocities(
     qd
 }
 
+/// The largest lift (m) of the stance toe that [`toe_off_state`] admits when a flat stance
+/// foot cannot reach the asked pelvis position: the foot then pivots on its heel, as in the
+/// loading response before foot flat. 5 cm is 13° of foot rotation for Subject 4's 0.21 m
+/// rocker; the Table 4.1 positions beyond the flat foot's reach need at most 2.2 cm.
+pub const STANCE_TOE_LIFT_MAX_M: f64 = 0.05;
+
 /// A state at right toe-off (the start of SS1) with the pelvis at (`pelvis_x`, `pelvis_y`)
 /// relative to the left (stance) heel and moving forward at `speed` (m/s), as the thesis's
-/// initial-condition study builds them (Table 4.1): the left foot flat with its heel at the
-/// origin, the right toe on the ground one step length behind the left heel plus the foot's
-/// heel-to-toe length, the HAT upright; joint angles the closest (least squares) to the
-/// normative ones at the event (left leg at 50 % + DS of its cycle is 10 %, right at 60 %),
-/// found by Gauss–Newton; velocities as in [`consistent_velocities`]. `None` when the pose is
-/// out of the legs' reach.
+/// initial-condition study builds them (Table 4.1): the left heel at the origin, the right toe
+/// on the ground one step length behind the left heel plus the foot's heel-to-toe length, the
+/// HAT upright; joint angles the closest (least squares) to the normative ones at the event
+/// (left leg at 50 % + DS of its cycle is 10 %, right at 60 %), found by Gauss–Newton;
+/// velocities as in [`consistent_velocities`] (both feet at rest). The left foot is flat when
+/// it can be; when the pelvis is beyond a flat foot's reach (farther from the flat foot's
+/// ankle than thigh plus shank), the foot pivots on its heel by the least toe lift, up to
+/// [`STANCE_TOE_LIFT_MAX_M`], that reaches (bisection to 0.1 mm; the stance knee ends nearly
+/// straight). The thesis's Table 4.1 lists positions its inverse
+/// kinematics admitted with "fixed foot positions"; three of them are 3–9 mm beyond our
+/// Subject 4's flat-footed reach (leg 1.03 m). `None` when the pose is out of reach even so.
 pub fn toe_off_state(
     plant: &Plant,
     bands: &AngleBands,
@@ -270,25 +281,64 @@ pub fn toe_off_state(
     q[0] = pelvis[0];
     q[1] = pelvis[1];
     let swing_toe_x = -step_length_m + p.foot_r_heel_back + p.foot_r_toe_forward;
+    // The stance hip-to-ankle distance with the left foot flat, against the straight leg.
+    let flat_ankle_distance =
+        (pelvis[0] - p.foot_l_heel_back).hypot(pelvis[1] - p.foot_l_ankle_height);
+    let beyond_flat_reach = flat_ankle_distance > p.thigh_l_length + p.shank_l_length;
+    let q = match toe_off_pose(model, q, swing_toe_x, 0.0) {
+        Some(q) => q,
+        None if !beyond_flat_reach => return None,
+        None => {
+            // The least toe lift that reaches: the pose exists for every lift above it.
+            let mut reached = toe_off_pose(model, q, swing_toe_x, STANCE_TOE_LIFT_MAX_M)?;
+            let (mut low, mut high) = (0.0, STANCE_TOE_LIFT_MAX_M);
+            while high - low > 1e-4 {
+                let mid = 0.5 * (low + high);
+                match toe_off_pose(model, q, swing_toe_x, mid) {
+                    Some(found) => {
+                        reached = found;
+                        high = mid;
+                    }
+                    None => low = mid,
+                }
+            }
+            reached
+        }
+    };
+    let qd = consistent_velocities(model, &q, &qd, &[4, 5, 7, 2, 3], speed);
+    let mut state = plant.state_at(0.0, q, qd);
+    // At toe-off the swing toe has just left the ground: it is not in contact, though it sits
+    // on the ground to rounding (the plant registers a lift-off only when a point crosses
+    // from below the ground, so a point flagged in contact that starts a hair above it would
+    // keep the flag while it flies).
+    state.contacts[1].active = false;
+    Some(state)
+}
+
+/// The joint angles of a toe-off pose by Gauss–Newton minimum-norm steps from `start` (its
+/// pelvis position and HAT angle fixed): left heel at the origin, left toe `stance_toe_lift`
+/// (m) above the ground, right toe on the ground at `swing_toe_x` (m). `None` when 50
+/// iterations do not bring the residuals below 1e-12 m (out of reach).
+fn toe_off_pose(
+    model: &eom::Model,
+    start: Vector,
+    swing_toe_x: f64,
+    stance_toe_lift: f64,
+) -> Option<Vector> {
+    let mut q = start;
+    let qd: Vector = [0.0; NQ];
     // Residuals: heel_l x, heel_l y, toe_l y, toe_r x, toe_r y; unknowns: the six joints.
     for _ in 0..50 {
         let (points, jac) = contact_points(model, &q, &qd);
         let residual = [
             points[2][0],
             points[2][1],
-            points[3][1],
+            points[3][1] - stance_toe_lift,
             points[1][0] - swing_toe_x,
             points[1][1],
         ];
         if residual.iter().all(|r| r.abs() < 1e-12) {
-            let qd = consistent_velocities(model, &q, &qd, &[4, 5, 7, 2, 3], speed);
-            let mut state = plant.state_at(0.0, q, qd);
-            // At toe-off the swing toe has just left the ground: it is not in contact, though
-            // it sits on the ground to rounding (the plant registers a lift-off only when a
-            // point crosses from below the ground, so a point flagged in contact that starts a
-            // hair above it would keep the flag while it flies).
-            state.contacts[1].active = false;
-            return Some(state);
+            return Some(q);
         }
         let rows = [jac[4], jac[5], jac[7], jac[2], jac[3]];
         let j = DMatrix::from_fn(5, 6, |r, c| rows[r][3 + c]);

@@ -129,6 +129,7 @@ fn toe_off_states_put_the_feet_where_asked() {
     let bands = normative::angle_bands(AngleSource::Winter);
     let (step, speed) = gaitmpc::study::TABLE_4_1_STEP_SPEED;
     let mut built = 0;
+    let mut lifted = 0;
     for pelvis in gaitmpc::study::TABLE_4_1 {
         let Some(state) = cycle::toe_off_state(
             &p.plant,
@@ -148,12 +149,35 @@ fn toe_off_states_put_the_feet_where_asked() {
             "left heel {:?}",
             points[2]
         );
-        assert!(points[3][1].abs() < 1e-9, "left toe {:?}", points[3]);
+        // The stance foot is flat, or, beyond a flat foot's reach, pivots on its heel with the
+        // stance leg straight (the least lift that reaches).
+        let toe_lift = points[3][1];
+        assert!(
+            (-1e-9..=cycle::STANCE_TOE_LIFT_MAX_M).contains(&toe_lift),
+            "left toe {:?}",
+            points[3]
+        );
+        if toe_lift > 1e-9 {
+            lifted += 1;
+            let stance_knee = state.q[7].abs().to_degrees();
+            assert!(
+                stance_knee < 3.0,
+                "stance knee {stance_knee}° at toe lift {toe_lift} m"
+            );
+            eprintln!(
+                "pelvis {pelvis:?}: stance toe lifted {toe_lift:.4} m, knee {stance_knee:.2}°"
+            );
+        }
         assert!(points[1][1].abs() < 1e-9, "right toe {:?}", points[1]);
         assert!((state.q[0] - pelvis[0]).abs() < 1e-12 && (state.q[1] - pelvis[1]).abs() < 1e-12);
         assert!((state.qd[0] - speed).abs() < 1e-9);
     }
-    assert!(built >= 15, "only {built} of 20 poses reachable");
+    // Trials 9, 13 and 16 are 3–9 mm beyond the flat foot's reach.
+    assert_eq!(
+        (built, lifted),
+        (20, 3),
+        "poses built, with the stance toe lifted"
+    );
 }
 
 /// The walk ratio gives the step length from the speed and back.

@@ -14,6 +14,7 @@ struct ScatterFigure<'a> {
     x_desc: &'a str,
     y_desc: &'a str,
     groups: &'a [(&'a str, &'a [(f64, f64)])],
+    backgrounds: usize,
 }
 
 impl Figure for ScatterFigure<'_> {
@@ -35,11 +36,13 @@ impl Figure for ScatterFigure<'_> {
             .build_cartesian_2d(x_range, y_range)?;
         draw::configure_mesh(&mut chart, self.x_desc, self.y_desc)?;
         for (k, (name, group)) in self.groups.iter().enumerate() {
-            // The first group is the background (small grey dots); the others are marked.
-            let (colour, size) = if k == 0 {
-                (RGBColor(175, 175, 175), 3)
+            // The first groups are the background (small grey dots, lighter to darker); the
+            // others are marked.
+            let (colour, size) = if k < self.backgrounds {
+                let grey = BACKGROUND_GREYS[k % BACKGROUND_GREYS.len()];
+                (RGBColor(grey, grey, grey), 3)
             } else {
-                (PALETTE[(k - 1) % PALETTE.len()], 6)
+                (PALETTE[(k - self.backgrounds) % PALETTE.len()], 6)
             };
             let style = colour.filled();
             chart
@@ -57,12 +60,17 @@ impl Figure for ScatterFigure<'_> {
     }
 }
 
-/// A scatter plot: the first of `groups` as small grey background dots (e.g. a feasible
-/// region), each further group in its own colour (Tableau 10) with a legend entry. Axis labels
-/// carry the units. Writes `STEM.png` and `STEM.svg` (900 × 600 px).
+/// Grey levels of a scatter plot's background groups, in order.
+const BACKGROUND_GREYS: [u8; 2] = [190, 120];
+
+/// A scatter plot: the first `backgrounds` of `groups` as small grey background dots (e.g. a
+/// feasible region and a part of it), each further group in its own colour (Tableau 10); every
+/// group has a legend entry. Axis labels carry the units. Writes `STEM.png` and `STEM.svg`
+/// (900 × 600 px).
 pub fn scatter(
     stem: &Path,
     groups: &[(&str, &[(f64, f64)])],
+    backgrounds: usize,
     x_label: &str,
     y_label: &str,
     title: &str,
@@ -74,6 +82,7 @@ pub fn scatter(
             x_desc: x_label,
             y_desc: y_label,
             groups,
+            backgrounds,
         },
     )
 }

@@ -239,6 +239,10 @@ pub fn cases(kind: StudyKind, base: &MpcConfig) -> Result<Vec<Case>, InputError>
                             ("trial".into(), (k + 1).to_string()),
                             ("pelvis_x_m".into(), pelvis[0].to_string()),
                             ("pelvis_y_m".into(), pelvis[1].to_string()),
+                            (
+                                "stance_toe_lift_m".into(),
+                                stance_toe_lift(&prepared, &initial).to_string(),
+                            ),
                         ],
                         prepared: prepared.clone(),
                         initial,
@@ -730,9 +734,9 @@ pub fn table_csv(outcomes: &[CaseOutcome]) -> String {
 
 /// The region of feasible pelvis positions of the initial-condition study (thesis Fig. 4.3):
 /// on a grid of pelvis positions relative to the stance heel, whether inverse kinematics finds
-/// a Subject 4 toe-off pose (both feet where the study puts them, joints within their ranges)
-/// for the Table 4.1 step length. Rows (x m, y m, feasible).
-pub fn ic_region() -> Result<Vec<(f64, f64, bool)>, InputError> {
+/// a Subject 4 toe-off pose for the Table 4.1 step length (both feet where the study puts
+/// them; see [`cycle::toe_off_state`]) and with how much stance toe lift.
+pub fn ic_region() -> Result<Vec<RegionPoint>, InputError> {
     let (step, speed) = TABLE_4_1_STEP_SPEED;
     let mut config = MpcConfig::default_preset();
     config.targets.step_length_m = Some(step);
@@ -742,15 +746,39 @@ pub fn ic_region() -> Result<Vec<(f64, f64, bool)>, InputError> {
     for i in 0..=36 {
         for k in 0..=28 {
             let pelvis = [-0.7 + 0.025 * i as f64, 0.80 + 0.0125 * k as f64];
-            let feasible = table_4_1_toe_off(&prepared, pelvis).is_some();
-            out.push((pelvis[0], pelvis[1], feasible));
+            let stance_toe_lift_m =
+                table_4_1_toe_off(&prepared, pelvis).map(|s| stance_toe_lift(&prepared, &s));
+            out.push(RegionPoint {
+                pelvis_x_m: pelvis[0],
+                pelvis_y_m: pelvis[1],
+                stance_toe_lift_m,
+            });
         }
     }
     Ok(out)
 }
 
-/// A feasible-region grid of [`ic_region`]: (pelvis x m, pelvis y m, feasible).
-pub type Region = [(f64, f64, bool)];
+/// The height (m) of the left (stance) toe of a Table 4.1 toe-off state: 0 for a flat foot
+/// (heights below 1 nm, the inverse kinematics' rounding, read as 0), positive where the foot
+/// pivots on its heel to reach the pelvis position.
+pub fn stance_toe_lift(prepared: &Prepared, state: &PlantState) -> f64 {
+    let height = prepared.plant.contact_positions(&state.q)[3][1];
+    if height < 1e-9 { 0.0 } else { height }
+}
+
+/// One grid point of [`ic_region`].
+#[derive(Clone, Copy, Debug)]
+pub struct RegionPoint {
+    /// Pelvis x relative to the stance heel (m).
+    pub pelvis_x_m: f64,
+    /// Pelvis height (m).
+    pub pelvis_y_m: f64,
+    /// The stance toe's lift (m) of the toe-off pose, `None` where no pose reaches.
+    pub stance_toe_lift_m: Option<f64>,
+}
+
+/// A feasible-region grid of [`ic_region`].
+pub type Region = [RegionPoint];
 
 /// Writes `study.csv`, `study.json` (the outcomes with timing, and the pairwise trajectory
 /// differences), `summary.md` and `plots/` into `dir` (for `ic`, with `region` from
@@ -820,7 +848,17 @@ fn write_plots(
     let failed = |e: crate::plots::PlotError| std::io::Error::other(e.to_string());
     let mut written = Vec::new();
     if let (StudyKind::Ic, Some(region)) = (kind, region) {
-        let feasible: Vec<(f64, f64)> = region.iter().filter(|r| r.2).map(|r| (r.0, r.1)).collect();
+        let reached = |flat: bool| -> Vec<(f64, f64)> {
+            region
+                .iter()
+                .filter(|r| {
+                    r.stance_toe_lift_m
+                        .is_some_and(|lift| (lift < 1e-9) == flat)
+                })
+                .map(|r| (r.pelvis_x_m, r.pelvis_y_m))
+                .collect()
+        };
+        let (flat, pivot) = (reached(true), reached(false));
         let mut labels: Vec<String> = Vec::new();
         let mut groups: Vec<Vec<(f64, f64)>> = Vec::new();
         for o in outcomes {
@@ -843,23 +881,31 @@ fn write_plots(
                 }
             }
         }
-        let mut all: Vec<(&str, &[(f64, f64)])> =
-            vec![("feasible by inverse kinematics", feasible.as_slice())];
+        let mut all: Vec<(&str, &[(f64, f64)])> = vec![
+            ("reachable, stance foot flat", flat.as_slice()),
+            ("reachable, stance toe lifted", pivot.as_slice()),
+        ];
         for (label, group) in labels.iter().zip(&groups) {
             all.push((label.as_str(), group.as_slice()));
         }
         crate::plots::scatter(
             &plots.join("region"),
             &all,
+            2,
             "pelvis x relative to the stance heel (m)",
             "pelvis height (m)",
             "Single-support initial conditions (Subject 4, Table 4.1) by outcome",
         )
         .map_err(failed)?;
         written.push("plots/region.png".to_string());
-        let mut csv = String::from("pelvis_x_m,pelvis_y_m,feasible\n");
-        for (x, y, f) in region {
-            let _ = writeln!(csv, "{x},{y},{f}");
+        let mut csv = String::from("pelvis_x_m,pelvis_y_m,feasible,stance_toe_lift_m\n");
+        for r in region {
+            let (x, y) = (r.pelvis_x_m, r.pelvis_y_m);
+            match r.stance_toe_lift_m {
+                Some(lift) => writeln!(csv, "{x},{y},true,{lift}"),
+                None => writeln!(csv, "{x},{y},false,"),
+            }
+            .expect("writing to a String cannot fail");
         }
         std::fs::write(dir.join("region.csv"), csv)?;
         return Ok(written);
@@ -918,7 +964,7 @@ fn summary_markdown(
     let mut out = String::new();
     let (question, thesis) = match kind {
         StudyKind::Ic => (
-            "Single support of Subject 4 from the 20 initial conditions of thesis Table 4.1 (pelvis position relative to the stance heel at toe-off, step length 0.7345 m, speed 1.3854 m/s), with the default and the faithful configuration.",
+            "Single support of Subject 4 from the 20 initial conditions of thesis Table 4.1 (pelvis position relative to the stance heel at toe-off, step length 0.7345 m, speed 1.3854 m/s), with the default and the faithful configuration. The stance foot is flat where a flat foot reaches the pelvis position, else it pivots on its heel by the least toe lift that does (column stance_toe_lift_m).",
             "The thesis: 0 of 20 reached heel strike at the target step length.",
         ),
         StudyKind::Actuation => (
