@@ -605,14 +605,9 @@ fn simulate_rejects_a_subject_without_gait_targets_before_simulating() {
     std::fs::remove_dir_all(&tmp).unwrap();
 }
 
-/// BUG (src/cli/simulate.rs `load_inputs`): an `--out` whose parent cannot hold a folder (here
-/// a regular file) is not checked before simulating; the full simulation runs (about 8 s) and
-/// then `write_run_folder` fails with `error: PARENT: File exists (os error 17)`, exit 2 —
-/// "bad input, nothing simulated" after simulating, and the result is lost. Expected: rejected
-/// up front like an existing `--out` without `--force`. Ignored until fixed (it costs a full
-/// simulation while the bug is there): `cargo test --test bad_inputs -- --ignored`.
+/// An `--out` whose parent cannot hold a folder (here a regular file) is rejected up front,
+/// before simulating, like an existing `--out` without `--force`: exit 2, nothing written.
 #[test]
-#[ignore = "known bug: --out under a regular file is detected only after simulating"]
 fn simulate_rejects_an_out_folder_under_a_file_before_simulating() {
     let tmp = scratch("under-file");
     let blocker = tmp.join("a_file");

@@ -18,7 +18,8 @@ fn prepared(subject: &str, config: MpcConfig) -> run::Prepared {
 
 /// Subject 2, default configuration, one cycle: DS1 ends at right toe-off with the COM's forward
 /// velocity (what the default targets) within 5 % of the target; SS1 ends at right heel strike
-/// with the step length within 2 % (issue 5) and both steps within 5 %; the four events come in
+/// with the step length within 2 % and no earlier contact of the swing foot (issue 5) and both
+/// steps within 5 %; the four events come in
 /// order; the state is continuous between periods; stance and double support in the normal
 /// ranges.
 #[test]
@@ -51,6 +52,28 @@ fn subject2_walks_a_full_cycle() {
     assert!(
         (com_vx - target).abs() <= 0.05 * target,
         "COM velocity at TO {com_vx} vs {target}"
+    );
+    // SS1 (left stance): the right (swing) foot's first touchdown is the heel strike that ends
+    // the period, no earlier contact (issue 5).
+    let ss1 = &outcome.result.periods[1];
+    assert_eq!(ss1.kind, PeriodKind::SingleSupport);
+    let PeriodEnd::Event {
+        time: heel_strike, ..
+    } = ss1.end
+    else {
+        panic!("SS1 ended by {:?}", ss1.end)
+    };
+    let swing_touchdowns: Vec<f64> = ss1
+        .contact_events
+        .iter()
+        .filter(|e| e.touchdown && e.point < 2)
+        .map(|e| e.t)
+        .collect();
+    assert!(
+        swing_touchdowns
+            .first()
+            .is_some_and(|&t| t >= heel_strike - 1e-9),
+        "swing touchdowns {swing_touchdowns:?}, heel strike {heel_strike}"
     );
     let m = &outcome.strides[0];
     let step = prepared.targets.step_length_m;
@@ -105,6 +128,35 @@ fn double_support_reaches_its_pelvis_velocity_target() {
     assert!(
         (vx - target).abs() <= 0.05 * target,
         "pelvis velocity at TO {vx} vs {target}"
+    );
+}
+
+/// `mpc.fresh_second_step`: a period's second step is solved like its first (here with the
+/// recovery iteration cap, 40), not from the carried-over trust region with the continuing
+/// steps' 8 iterations. Subject 2's DS1, measured: its second step takes 17 iterations when
+/// fresh; with the option off it is capped at 8.
+#[test]
+fn the_second_step_is_solved_like_a_first() {
+    let settings = cycle::CycleSettings::period(0, 0.01);
+    let second_step = |fresh: bool| {
+        let mut config = MpcConfig::default_preset();
+        config.mpc.fresh_second_step = fresh;
+        let prepared = prepared("subject2", config);
+        let result = run::simulate(&prepared, &settings, &mut |_, _| {});
+        let steps = &result.periods[0].steps;
+        assert!(steps.len() > 2, "{} steps", steps.len());
+        (steps[1].sqp_iterations, steps[1].status.clone())
+    };
+    let continuing = MpcConfig::default_preset().mpc.step_iterations;
+    let (fresh_iterations, fresh_status) = second_step(true);
+    let (carried_iterations, _) = second_step(false);
+    assert!(
+        fresh_iterations > continuing,
+        "fresh second step: {fresh_iterations} iterations ({fresh_status})"
+    );
+    assert!(
+        carried_iterations <= continuing,
+        "carried-over second step: {carried_iterations} iterations"
     );
 }
 

@@ -143,6 +143,17 @@ pub struct MpcSettings {
     /// (measured in docs/mpc.md: off by default).
     #[serde(default)]
     pub screen_qp_rows: bool,
+    /// Trust radius (the SQP's scaled max-norm) below which a solve stops as making no
+    /// progress. Default 1e-10, the solver's own. 1e-6 stops solves whose region collapsed
+    /// instead of letting them crawl (Subject 2's one cycle 14.9 → 10.3 s), but moved the
+    /// chaotic closed loop: five strides 22 of 30 instead of 23, the IC study 15 of 20
+    /// instead of 16 (docs/mpc.md).
+    #[serde(default = "solver_trust_radius_min")]
+    pub trust_radius_min: f64,
+}
+
+fn solver_trust_radius_min() -> f64 {
+    crate::solver::SqpSettings::default().trust_radius_min
 }
 
 fn any_ankle_angle() -> [f64; 2] {
@@ -376,6 +387,7 @@ impl MpcConfig {
                 initial_coefficient_nm: 0.0,
                 initial_guess_normal_moments: true,
                 screen_qp_rows: false,
+                trust_radius_min: solver_trust_radius_min(),
                 single_support_switches: false,
                 double_support_switches: true,
             },
@@ -558,7 +570,7 @@ impl MpcConfig {
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
         // (field, value, lowest, highest, unit), checked in this order.
         #[rustfmt::skip]
-        let ranges: [(&str, f64, f64, f64, &str); 44] = [
+        let ranges: [(&str, f64, f64, f64, &str); 45] = [
             ("mpc.internal_step_s", m.internal_step_s, 1e-4, 0.05, "s"),
             ("mpc.control_window_s", m.control_window_s, m.internal_step_s, 0.2, "s"),
             ("mpc.basis_functions", m.basis_functions as f64, 4.0, 40.0, ""),
@@ -571,6 +583,7 @@ impl MpcConfig {
             ("mpc.recovery_solves", m.recovery_solves as f64, 0.0, 100.0, ""),
             ("mpc.initial_coefficient_nm", m.initial_coefficient_nm, -1e4, 1e4, "N·m"),
             ("mpc.step_wall_time_s", m.step_wall_time_s, 1e-3, 600.0, "s"),
+            ("mpc.trust_radius_min", m.trust_radius_min, 1e-14, 1e-4, ""),
             ("pd.hat_kp_nm_per_rad", p.hat_kp_nm_per_rad, 0.0, 1e5, "N*m/rad"),
             ("pd.hat_kd_nms_per_rad", p.hat_kd_nms_per_rad, 0.0, 1e4, "N*m*s/rad"),
             ("pd.hat_target_deg", p.hat_target_deg, -45.0, 45.0, "deg"),

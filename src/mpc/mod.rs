@@ -233,6 +233,7 @@ fn sqp_settings(config: &MpcConfig, iterations: usize) -> SqpSettings {
         tol_constraint: 1e-5,
         acceptable_kkt: 1e-2,
         tol_objective_stall: 1e-3,
+        trust_radius_min: config.mpc.trust_radius_min,
         qp: QpSettings {
             screen_inactive_rows: config.mpc.screen_qp_rows,
             ..QpSettings::default()
