@@ -506,7 +506,8 @@ impl InternalModel {
             for r in 0..nc {
                 mu[r] += step[NQ + r];
             }
-            factor = Some(kkt.clone().lu());
+            // The last factor is kept in case Newton stops at its iteration cap.
+            factor = Some(lu);
         }
         // --- velocities: the plastic impact at q⁺.
         let trig = eom::Trig::new(&q);
