@@ -233,9 +233,10 @@ pub fn consistent_velocities(
 }
 
 /// The largest lift (m) of the stance toe that [`toe_off_state`] admits when a flat stance
-/// foot cannot reach the asked pelvis position: the foot then pivots on its heel, as in the
-/// loading response before foot flat. 5 cm is 13° of foot rotation for Subject 4's 0.21 m
-/// rocker; the Table 4.1 positions beyond the flat foot's reach need at most 2.2 cm.
+/// foot cannot reach the asked pelvis position: the foot then pivots on its heel, a posture of
+/// the loading response (in normal gait the foot is flat at ≈ 8 % of the cycle, just before
+/// the other foot's toe-off at ≈ 10 %). 5 cm is ≈ 14° of foot rotation for Subject 4's
+/// 0.21 m rocker; the Table 4.1 positions beyond the flat foot's reach need at most 2.2 cm.
 pub const STANCE_TOE_LIFT_MAX_M: f64 = 0.05;
 
 /// A state at right toe-off (the start of SS1) with the pelvis at (`pelvis_x`, `pelvis_y`)
@@ -245,12 +246,17 @@ pub const STANCE_TOE_LIFT_MAX_M: f64 = 0.05;
 /// HAT upright; joint angles the closest (least squares) to the normative ones at the event
 /// (left leg at 50 % + DS of its cycle is 10 %, right at 60 %), found by Gauss–Newton;
 /// velocities as in [`consistent_velocities`] (both feet at rest). The left foot is flat when
-/// it can be; when the pelvis is beyond a flat foot's reach (farther from the flat foot's
-/// ankle than thigh plus shank), the foot pivots on its heel by the least toe lift, up to
-/// [`STANCE_TOE_LIFT_MAX_M`], that reaches (bisection to 0.1 mm; the stance knee ends nearly
-/// straight). The thesis's Table 4.1 lists positions its inverse
-/// kinematics admitted with "fixed foot positions"; three of them are 3–9 mm beyond our
-/// Subject 4's flat-footed reach (leg 1.03 m). `None` when the pose is out of reach even so.
+/// it can be; when the pelvis is beyond (or within 0.1 mm of) a flat foot's reach (farther
+/// from the flat foot's ankle than thigh plus shank) and the flat solve fails, the foot pivots
+/// on its heel by the least toe lift, up to [`STANCE_TOE_LIFT_MAX_M`], that reaches (bisection
+/// to 0.1 mm; the stance knee ends nearly straight). Bisection finds the least lift because
+/// the reachable lifts form an interval above it: raising the toe turns the ankle about the
+/// heel toward the hip as long as the hip's direction from the heel is steeper than the
+/// ankle's plus the rotation (≥ 76° against ≤ 61° for Subject 4's grid of positions).
+/// A deviation from the thesis, whose inverse kinematics used "fixed foot positions": three
+/// of its Table 4.1 positions are 3–9 mm beyond our Subject 4's flat-footed reach (leg
+/// 1.03 m). `None` when the Gauss–Newton solves do not converge: out of reach, or (deep
+/// crouch) not found from the normative angles.
 pub fn toe_off_state(
     plant: &Plant,
     bands: &AngleBands,
@@ -284,12 +290,12 @@ pub fn toe_off_state(
     // The stance hip-to-ankle distance with the left foot flat, against the straight leg.
     let flat_ankle_distance =
         (pelvis[0] - p.foot_l_heel_back).hypot(pelvis[1] - p.foot_l_ankle_height);
-    let beyond_flat_reach = flat_ankle_distance > p.thigh_l_length + p.shank_l_length;
+    let beyond_flat_reach = flat_ankle_distance > p.thigh_l_length + p.shank_l_length - 1e-4;
     let q = match toe_off_pose(model, q, swing_toe_x, 0.0) {
         Some(q) => q,
         None if !beyond_flat_reach => return None,
         None => {
-            // The least toe lift that reaches: the pose exists for every lift above it.
+            // The least toe lift that reaches (the reachable lifts are an interval above it).
             let mut reached = toe_off_pose(model, q, swing_toe_x, STANCE_TOE_LIFT_MAX_M)?;
             let (mut low, mut high) = (0.0, STANCE_TOE_LIFT_MAX_M);
             while high - low > 1e-4 {
@@ -318,7 +324,8 @@ pub fn toe_off_state(
 /// The joint angles of a toe-off pose by Gauss–Newton minimum-norm steps from `start` (its
 /// pelvis position and HAT angle fixed): left heel at the origin, left toe `stance_toe_lift`
 /// (m) above the ground, right toe on the ground at `swing_toe_x` (m). `None` when 50
-/// iterations do not bring the residuals below 1e-12 m (out of reach).
+/// iterations do not bring the residuals below 1e-12 m or the Jacobian loses rank (out of
+/// reach, or not found from `start`).
 fn toe_off_pose(
     model: &eom::Model,
     start: Vector,

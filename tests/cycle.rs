@@ -56,7 +56,10 @@ fn subject2_walks_a_full_cycle() {
     // SS1 (left stance): the right (swing) foot's first touchdown is the heel strike that ends
     // the period, no earlier contact (issue 5).
     let ss1 = &outcome.result.periods[1];
-    assert_eq!(ss1.kind, PeriodKind::SingleSupport);
+    assert_eq!(
+        (ss1.kind, ss1.lead),
+        (PeriodKind::SingleSupport, Side::Left)
+    );
     let PeriodEnd::Event {
         time: heel_strike, ..
     } = ss1.end
@@ -69,10 +72,10 @@ fn subject2_walks_a_full_cycle() {
         .filter(|e| e.touchdown && e.point < 2)
         .map(|e| e.t)
         .collect();
-    assert!(
-        swing_touchdowns
-            .first()
-            .is_some_and(|&t| t >= heel_strike - 1e-9),
+    // The period's end time is its event's plant-step time, the same number.
+    assert_eq!(
+        swing_touchdowns.first(),
+        Some(&heel_strike),
         "swing touchdowns {swing_touchdowns:?}, heel strike {heel_strike}"
     );
     let m = &outcome.strides[0];
@@ -144,15 +147,19 @@ fn the_second_step_is_solved_like_a_first() {
         let prepared = prepared("subject2", config);
         let result = run::simulate(&prepared, &settings, &mut |_, _| {});
         let steps = &result.periods[0].steps;
-        assert!(steps.len() > 2, "{} steps", steps.len());
-        (steps[1].sqp_iterations, steps[1].status.clone())
+        assert!(steps.len() > 1, "{} steps", steps.len());
+        let second = &steps[1];
+        // The iteration count sums over the candidates: no recovery solve may have run.
+        assert!(!second.status.contains("recovery"), "{}", second.status);
+        second.sqp_iterations
     };
-    let continuing = MpcConfig::default_preset().mpc.step_iterations;
-    let (fresh_iterations, fresh_status) = second_step(true);
-    let (carried_iterations, _) = second_step(false);
+    let defaults = MpcConfig::default_preset().mpc;
+    let continuing = defaults.step_iterations;
+    let fresh_iterations = second_step(true);
+    let carried_iterations = second_step(false);
     assert!(
-        fresh_iterations > continuing,
-        "fresh second step: {fresh_iterations} iterations ({fresh_status})"
+        fresh_iterations > continuing && fresh_iterations <= defaults.recovery_iterations,
+        "fresh second step: {fresh_iterations} iterations"
     );
     assert!(
         carried_iterations <= continuing,
@@ -181,8 +188,8 @@ fn toe_off_states_put_the_feet_where_asked() {
     let bands = normative::angle_bands(AngleSource::Winter);
     let (step, speed) = gaitmpc::study::TABLE_4_1_STEP_SPEED;
     let mut built = 0;
-    let mut lifted = 0;
-    for pelvis in gaitmpc::study::TABLE_4_1 {
+    let mut lifted = Vec::new();
+    for (trial, pelvis) in (1..).zip(gaitmpc::study::TABLE_4_1) {
         let Some(state) = cycle::toe_off_state(
             &p.plant,
             bands,
@@ -204,32 +211,27 @@ fn toe_off_states_put_the_feet_where_asked() {
         // The stance foot is flat, or, beyond a flat foot's reach, pivots on its heel with the
         // stance leg straight (the least lift that reaches).
         let toe_lift = points[3][1];
-        assert!(
-            (-1e-9..=cycle::STANCE_TOE_LIFT_MAX_M).contains(&toe_lift),
-            "left toe {:?}",
-            points[3]
-        );
-        if toe_lift > 1e-9 {
-            lifted += 1;
-            let stance_knee = state.q[7].abs().to_degrees();
+        if toe_lift.abs() > 1e-12 {
+            lifted.push(trial);
             assert!(
-                stance_knee < 3.0,
-                "stance knee {stance_knee}° at toe lift {toe_lift} m"
+                (0.0..=cycle::STANCE_TOE_LIFT_MAX_M).contains(&toe_lift),
+                "trial {trial}: left toe {:?}",
+                points[3]
             );
-            eprintln!(
-                "pelvis {pelvis:?}: stance toe lifted {toe_lift:.4} m, knee {stance_knee:.2}°"
+            // Model knee angles are flexion-negative: straight to 3° flexed, not hyperextended.
+            let stance_knee = state.q[7].to_degrees();
+            assert!(
+                (-3.0..=0.0).contains(&stance_knee),
+                "trial {trial}: stance knee {stance_knee}° at toe lift {toe_lift} m"
             );
         }
         assert!(points[1][1].abs() < 1e-9, "right toe {:?}", points[1]);
         assert!((state.q[0] - pelvis[0]).abs() < 1e-12 && (state.q[1] - pelvis[1]).abs() < 1e-12);
         assert!((state.qd[0] - speed).abs() < 1e-9);
     }
-    // Trials 9, 13 and 16 are 3–9 mm beyond the flat foot's reach.
-    assert_eq!(
-        (built, lifted),
-        (20, 3),
-        "poses built, with the stance toe lifted"
-    );
+    // Trials 9, 13 and 16 are 3–9 mm beyond the flat foot's reach (lifts 6.8, 21.9, 9.3 mm).
+    assert_eq!(built, 20, "poses built");
+    assert_eq!(lifted, [9, 13, 16], "trials with the stance toe lifted");
 }
 
 /// The walk ratio gives the step length from the speed and back.

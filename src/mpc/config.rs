@@ -583,6 +583,8 @@ impl MpcConfig {
             ("mpc.recovery_solves", m.recovery_solves as f64, 0.0, 100.0, ""),
             ("mpc.initial_coefficient_nm", m.initial_coefficient_nm, -1e4, 1e4, "N·m"),
             ("mpc.step_wall_time_s", m.step_wall_time_s, 1e-3, 600.0, "s"),
+            // Below the 1e-3 floor of a continuing step's initial radius (mpc/mod.rs), which
+            // the SQP settings require to be at least the minimum.
             ("mpc.trust_radius_min", m.trust_radius_min, 1e-14, 1e-4, ""),
             ("pd.hat_kp_nm_per_rad", p.hat_kp_nm_per_rad, 0.0, 1e5, "N*m/rad"),
             ("pd.hat_kd_nms_per_rad", p.hat_kd_nms_per_rad, 0.0, 1e4, "N*m*s/rad"),

@@ -1105,3 +1105,20 @@ impl Recorder for IntervalRecorder {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The configured trust-radius floor reaches the SQP settings of every step, and both
+    /// presets keep the solver's own.
+    #[test]
+    fn trust_radius_min_reaches_the_solver() {
+        let solver_default = SqpSettings::default().trust_radius_min;
+        for mut config in [MpcConfig::default_preset(), MpcConfig::faithful_preset()] {
+            assert_eq!(config.mpc.trust_radius_min, solver_default);
+            config.mpc.trust_radius_min = 1e-6;
+            assert_eq!(sqp_settings(&config, 8).trust_radius_min, 1e-6);
+        }
+    }
+}

@@ -39,7 +39,7 @@ impl Figure for ScatterFigure<'_> {
             // The first groups are the background (small grey dots, lighter to darker); the
             // others are marked.
             let (colour, size) = if k < self.backgrounds {
-                let grey = BACKGROUND_GREYS[k % BACKGROUND_GREYS.len()];
+                let grey = BACKGROUND_GREYS[k.min(BACKGROUND_GREYS.len() - 1)];
                 (RGBColor(grey, grey, grey), 3)
             } else {
                 (PALETTE[(k - self.backgrounds) % PALETTE.len()], 6)
@@ -63,9 +63,9 @@ impl Figure for ScatterFigure<'_> {
 /// Grey levels of a scatter plot's background groups, in order.
 const BACKGROUND_GREYS: [u8; 2] = [190, 120];
 
-/// A scatter plot: the first `backgrounds` of `groups` as small grey background dots (e.g. a
-/// feasible region and a part of it), each further group in its own colour (Tableau 10); every
-/// group has a legend entry. Axis labels carry the units. Writes `STEM.png` and `STEM.svg`
+/// A scatter plot: the first `backgrounds` (at most two) of `groups` as small grey background
+/// dots (e.g. two disjoint parts of a feasible region), each further group in its own colour
+/// (Tableau 10); every group has a legend entry. Axis labels carry the units. Writes `STEM.png` and `STEM.svg`
 /// (900 × 600 px).
 pub fn scatter(
     stem: &Path,
@@ -75,6 +75,10 @@ pub fn scatter(
     y_label: &str,
     title: &str,
 ) -> Result<Vec<PathBuf>, PlotError> {
+    debug_assert!(
+        backgrounds <= BACKGROUND_GREYS.len(),
+        "{backgrounds} background groups"
+    );
     write_both(
         stem,
         &ScatterFigure {

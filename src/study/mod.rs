@@ -732,7 +732,7 @@ pub fn table_csv(outcomes: &[CaseOutcome]) -> String {
     out
 }
 
-/// The region of feasible pelvis positions of the initial-condition study (thesis Fig. 4.3):
+/// The region of reachable pelvis positions of the initial-condition study (thesis Fig. 4.3):
 /// on a grid of pelvis positions relative to the stance heel, whether inverse kinematics finds
 /// a Subject 4 toe-off pose for the Table 4.1 step length (both feet where the study puts
 /// them; see [`cycle::toe_off_state`]) and with how much stance toe lift.
@@ -761,7 +761,7 @@ pub fn ic_region() -> Result<Vec<RegionPoint>, InputError> {
 /// The height (m) of the left (stance) toe of a Table 4.1 toe-off state: 0 for a flat foot
 /// (heights below 1 nm, the inverse kinematics' rounding, read as 0), positive where the foot
 /// pivots on its heel to reach the pelvis position.
-pub fn stance_toe_lift(prepared: &Prepared, state: &PlantState) -> f64 {
+fn stance_toe_lift(prepared: &Prepared, state: &PlantState) -> f64 {
     let height = prepared.plant.contact_positions(&state.q)[3][1];
     if height < 1e-9 { 0.0 } else { height }
 }
@@ -777,7 +777,7 @@ pub struct RegionPoint {
     pub stance_toe_lift_m: Option<f64>,
 }
 
-/// A feasible-region grid of [`ic_region`].
+/// A reachable-region grid of [`ic_region`] (flat stance foot or heel pivot).
 pub type Region = [RegionPoint];
 
 /// Writes `study.csv`, `study.json` (the outcomes with timing, and the pairwise trajectory
@@ -834,7 +834,7 @@ fn fill(
     Ok(summary)
 }
 
-/// The study's pictures (PNG and SVG): for `ic` the feasible region with the trials marked by
+/// The study's pictures (PNG and SVG): for `ic` the reachable region (flat / heel pivot) with the trials marked by
 /// outcome; for the others the right leg's hip, knee and ankle angles over the first period of
 /// up to ten cases (for `costs`, the first subject's double supports). Returns the PNG names.
 fn write_plots(
@@ -853,7 +853,7 @@ fn write_plots(
                 .iter()
                 .filter(|r| {
                     r.stance_toe_lift_m
-                        .is_some_and(|lift| (lift < 1e-9) == flat)
+                        .is_some_and(|lift| (lift == 0.0) == flat)
                 })
                 .map(|r| (r.pelvis_x_m, r.pelvis_y_m))
                 .collect()
@@ -888,10 +888,11 @@ fn write_plots(
         for (label, group) in labels.iter().zip(&groups) {
             all.push((label.as_str(), group.as_slice()));
         }
+        let backgrounds = 2; // flat, lifted
         crate::plots::scatter(
             &plots.join("region"),
             &all,
-            2,
+            backgrounds,
             "pelvis x relative to the stance heel (m)",
             "pelvis height (m)",
             "Single-support initial conditions (Subject 4, Table 4.1) by outcome",

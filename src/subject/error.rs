@@ -185,6 +185,10 @@ pub(crate) fn format_number(x: f64) -> String {
     if !x.is_finite() || x.abs() >= 1e9 {
         return format!("{x}");
     }
+    if x != 0.0 && x.abs() < 1e-4 {
+        // Four decimals would print a small bound as 0.
+        return format!("{x:e}");
+    }
     let mut s = format!("{x:.4}");
     while s.ends_with('0') && !s.ends_with(".0") {
         s.pop();
