@@ -88,3 +88,18 @@ fn single_support_derivatives_with_the_soft_stance_heel() {
     eprintln!("single support, soft stance heel: worst relative error {error:.2e} ({at})");
     assert!(error < 1e-6, "{error:e}: {at}");
 }
+
+/// The same single support with the foot-placement cost on and its limit at −1 step length
+/// (so that the hinge is active at any plan: the swing heel is never a step behind the COM):
+/// its gradient combines the heel's and the COM's Jacobians. Weight 1e3: with 1e5 the active
+/// hinge (residual ≈ 1 m) dominates the objective and the difference quotients' rounding
+/// grows with it (1.6e-6, against 2.8e-7 here, the other single-support tests' level).
+#[test]
+fn single_support_derivatives_with_foot_placement() {
+    let (error, at) = single_support_error(|c| {
+        c.costs.single_support.foot_placement = 1e3;
+        c.costs.single_support.foot_placement_max = -1.0;
+    });
+    eprintln!("single support, foot placement: worst relative error {error:.2e} ({at})");
+    assert!(error < 1e-6, "{error:e}: {at}");
+}

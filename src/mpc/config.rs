@@ -223,6 +223,26 @@ pub struct SingleSupportCosts {
     /// can walk on (not in the thesis; 0 in the faithful preset).
     #[serde(default)]
     pub end_posture: f64,
+    /// Foot placement: max(0, swing heel x − COM x at heel strike − `foot_placement_max` ·
+    /// step length target)² (1/m²): the foot must not land too far ahead of the body, whatever
+    /// the step from the stance heel. Foot placement relative to the centre of mass is how
+    /// walking stabilises itself (Hof, Gazendam & Sinke 2005, J. Biomech. 38:1–8); a
+    /// step-length target alone lets the feet drift ahead of the body stride by stride until
+    /// the body cannot vault the stance leg. One-sided, so that the first strides from the
+    /// initial state (0.2–0.4 step lengths) and the steady ones are not pulled. Default 0
+    /// (off).
+    #[serde(default)]
+    pub foot_placement: f64,
+    /// The largest swing-heel lead over the COM at heel strike before `foot_placement`
+    /// applies, as a fraction of the step length target. Measured in the default's
+    /// five-stride runs: the steady strides land at 0.44–0.51, the failing ones at 0.68–1.16
+    /// (docs/mpc.md); default 0.6.
+    #[serde(default = "foot_placement_max")]
+    pub foot_placement_max: f64,
+}
+
+fn foot_placement_max() -> f64 {
+    0.6
 }
 
 /// Weights of the double-support cost terms.
@@ -413,6 +433,8 @@ impl MpcConfig {
                     com_work: 0.0,
                     fatigue: 0.0,
                     end_posture: 1.0e3,
+                    foot_placement: 0.0,
+                    foot_placement_max: foot_placement_max(),
                 },
                 double_support: DoubleSupportCosts {
                     forward_velocity: 1.0e3,
@@ -570,7 +592,7 @@ impl MpcConfig {
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
         // (field, value, lowest, highest, unit), checked in this order.
         #[rustfmt::skip]
-        let ranges: [(&str, f64, f64, f64, &str); 45] = [
+        let ranges: [(&str, f64, f64, f64, &str); 47] = [
             ("mpc.internal_step_s", m.internal_step_s, 1e-4, 0.05, "s"),
             ("mpc.control_window_s", m.control_window_s, m.internal_step_s, 0.2, "s"),
             ("mpc.basis_functions", m.basis_functions as f64, 4.0, 40.0, ""),
@@ -599,6 +621,8 @@ impl MpcConfig {
             ("costs.single_support.com_work", s.com_work, 0.0, 1e9, ""),
             ("costs.single_support.fatigue", s.fatigue, 0.0, 1e9, ""),
             ("costs.single_support.end_posture", s.end_posture, 0.0, 1e9, ""),
+            ("costs.single_support.foot_placement", s.foot_placement, 0.0, 1e9, ""),
+            ("costs.single_support.foot_placement_max", s.foot_placement_max, -1.0, 2.0, ""),
             ("costs.double_support.forward_velocity", d.forward_velocity, 0.0, 1e9, ""),
             ("costs.double_support.upward_velocity", d.upward_velocity, 0.0, 1e9, ""),
             ("costs.double_support.effort", d.effort, 0.0, 1e9, ""),

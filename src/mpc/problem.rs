@@ -957,6 +957,22 @@ impl<'a> MpcProblem<'a> {
         }
     }
 
+    /// How far the swing heel is ahead of the whole-body centre of mass at node `k` (m):
+    /// swing heel x − COM x, with ∂/∂z = (J_heel,x − J_com,x)·∂q/∂z.
+    fn heel_ahead_of_com(&self, k: usize, points: &PointCache, derivatives: bool) -> Row {
+        let swing = other(self.setup.lead);
+        let (p, j) = points;
+        let (com, _, com_jacobian, _) = self.com_kinematics(k);
+        let mut relative = j[2 * heel(swing)];
+        for (r, c) in relative.iter_mut().zip(&com_jacobian[0]) {
+            *r -= c;
+        }
+        Row {
+            value: p[heel(swing)][0] - com[0],
+            gradient: self.q_gradient(k, &relative, derivatives),
+        }
+    }
+
     fn state_gradient(&self, k: usize, i: usize, derivatives: bool) -> Vec<f64> {
         if derivatives {
             self.rollout.dstate(k, i).to_vec()
@@ -1069,6 +1085,20 @@ impl<'a> MpcProblem<'a> {
                     &mut gradient,
                     &mut hessian,
                 );
+                if weights.single_support.foot_placement > 0.0 {
+                    // A squared hinge (C¹): only a lead beyond the limit costs.
+                    let mut r = self.heel_ahead_of_com(last, &end_points, derivatives);
+                    r.value -= weights.single_support.foot_placement_max * setup.step_length;
+                    if r.value > 0.0 {
+                        least_squares(
+                            weights.single_support.foot_placement,
+                            &r,
+                            &mut objective,
+                            &mut gradient,
+                            &mut hessian,
+                        );
+                    }
+                }
                 if weights.single_support.duration > 0.0 {
                     // (T − t_start − nominal)²: the single-support duration the step-length and
                     // speed targets imply (40 % of 2L/v).
