@@ -230,7 +230,8 @@ pub struct SingleSupportCosts {
     /// step-length target alone lets the feet drift ahead of the body stride by stride until
     /// the body cannot vault the stance leg. One-sided, so that the first strides from the
     /// initial state (0.2–0.4 step lengths) and the steady ones are not pulled. Default 0
-    /// (off).
+    /// (off: 1e6 kept every single-cycle bound but completed 19 of 30 five-stride strides
+    /// against the default's 23; docs/mpc.md).
     #[serde(default)]
     pub foot_placement: f64,
     /// The largest swing-heel lead over the COM at heel strike before `foot_placement`
