@@ -236,7 +236,7 @@ pub struct SingleSupportCosts {
     pub foot_placement: f64,
     /// The largest swing-heel lead over the COM at heel strike before `foot_placement`
     /// applies, as a fraction of the step length target. Measured in the default's
-    /// five-stride runs: the steady strides land at 0.44–0.51, the failing ones at 0.68–1.16
+    /// five-stride runs: the steady strides land at 0.42–0.51, the failing ones at 0.68–1.16
     /// (docs/mpc.md); default 0.6.
     #[serde(default = "foot_placement_max")]
     pub foot_placement_max: f64,
