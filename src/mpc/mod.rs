@@ -1110,6 +1110,60 @@ impl Recorder for IntervalRecorder {
 mod tests {
     use super::*;
 
+    /// A plan whose event is less than a minimum horizon away is held (the plant is left to
+    /// reach its event); once the plant has run a whole control window past the planned
+    /// event without it, the plan is stale and is re-planned to an event at least a minimum
+    /// horizon ahead. Subject 2's DS1 from its initial state, the state's clock moved.
+    #[test]
+    fn a_near_plan_is_held_and_an_overdue_one_re_planned() {
+        use crate::cycle::{self, CYCLE};
+        use crate::run::{self, Inputs};
+        let subject = crate::subject::builtin_subject("subject2").expect("builtin subject");
+        let condition = crate::subject::builtin_condition("normal").expect("normal condition");
+        let prepared = run::prepare(Inputs::new(
+            subject,
+            condition,
+            MpcConfig::default_preset(),
+            1,
+        ))
+        .expect("inputs resolve");
+        let config = &prepared.inputs.config;
+        let (kind, lead) = CYCLE[0];
+        let mut state = prepared.initial.clone();
+        let mut controller = cycle::period_controller(
+            &prepared.plant,
+            config,
+            &prepared.targets,
+            &state,
+            kind,
+            lead,
+        );
+        let first = controller.plan_step(&state, true, false);
+        assert!(first.applied, "first plan: {}", first.status);
+        let planned_end = controller.plan().end_time;
+        let window = config.mpc.control_window_s;
+        let min_horizon = config.mpc.min_horizon_s;
+        // Within a minimum horizon of the planned event, not yet overdue: held.
+        state.t = planned_end - 0.5 * min_horizon;
+        let near = controller.plan_step(&state, false, false);
+        assert!(near.held && near.status == "Held", "{}", near.status);
+        assert_eq!(controller.plan().end_time, planned_end);
+        // Half a window past the event: still held.
+        state.t = planned_end + 0.5 * window;
+        assert!(controller.plan_step(&state, false, false).held);
+        // A whole window and more past it: re-planned, the event a minimum horizon ahead.
+        state.t = planned_end + 1.5 * window;
+        let overdue = controller.plan_step(&state, false, false);
+        assert!(!overdue.held, "{}", overdue.status);
+        assert!(overdue.sqp_iterations > 0);
+        assert!(
+            overdue.planned_end_s >= state.t + min_horizon - 1e-12,
+            "planned end {} at t {}",
+            overdue.planned_end_s,
+            state.t
+        );
+    }
+
     /// The configured trust-radius floor reaches the SQP settings of every step, and both
     /// presets keep the solver's own.
     #[test]
