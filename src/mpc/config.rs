@@ -593,7 +593,7 @@ impl MpcConfig {
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
         // (field, value, lowest, highest, unit), checked in this order.
         #[rustfmt::skip]
-        let ranges: [(&str, f64, f64, f64, &str); 47] = [
+        let ranges: [(&str, f64, f64, f64, &str); 49] = [
             ("mpc.internal_step_s", m.internal_step_s, 1e-4, 0.05, "s"),
             ("mpc.control_window_s", m.control_window_s, m.internal_step_s, 0.2, "s"),
             ("mpc.basis_functions", m.basis_functions as f64, 4.0, 40.0, ""),
@@ -642,38 +642,22 @@ impl MpcConfig {
             ("constraints.ground_tolerance_m", c.ground_tolerance_m, 0.0, 0.02, "m"),
             ("constraints.min_step_fraction", c.min_step_fraction, 0.0, 1.0, ""),
             ("constraints.swing_knee_flexion_max_deg", c.swing_knee_flexion_max_deg, 0.0, 140.0, "deg"),
+            ("constraints.swing_ankle_range_deg[0]", c.swing_ankle_range_deg[0], -90.0, 90.0, "deg"),
+            ("constraints.swing_ankle_range_deg[1]", c.swing_ankle_range_deg[1], -90.0, 90.0, "deg"),
             ("targets.upward_velocity_mps", self.targets.upward_velocity_mps, -1.0, 1.0, "m/s"),
         ];
         for (field, value, lowest, highest, unit) in ranges {
             check_range(ctx, field, value, lowest, highest, unit)?;
         }
-        {
-            let [plantar, dorsi] = c.swing_ankle_range_deg;
-            check_range(
-                ctx,
-                "constraints.swing_ankle_range_deg[0]",
-                plantar,
-                -90.0,
-                90.0,
-                "deg",
-            )?;
-            check_range(
-                ctx,
-                "constraints.swing_ankle_range_deg[1]",
-                dorsi,
-                -90.0,
-                90.0,
-                "deg",
-            )?;
-            if plantar >= dorsi {
-                return Err(ctx
-                    .error(
-                        InputErrorKind::Inconsistent,
-                        "constraints.swing_ankle_range_deg",
-                    )
-                    .value(format!("[{plantar}, {dorsi}]"))
-                    .allowed("[lower, upper] with lower < upper"));
-            }
+        let [plantar, dorsi] = c.swing_ankle_range_deg;
+        if plantar >= dorsi {
+            return Err(ctx
+                .error(
+                    InputErrorKind::Inconsistent,
+                    "constraints.swing_ankle_range_deg",
+                )
+                .value(format!("[{plantar}, {dorsi}]"))
+                .allowed("[lower, upper] with lower < upper"));
         }
         if s.step_length + s.effort + s.com_work + s.fatigue == 0.0
             && !self.constraints.step_length_equality

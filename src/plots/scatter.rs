@@ -65,8 +65,8 @@ const BACKGROUND_GREYS: [u8; 2] = [190, 120];
 
 /// A scatter plot: the first `backgrounds` (at most two) of `groups` as small grey background
 /// dots (e.g. two disjoint parts of a feasible region), each further group in its own colour
-/// (Tableau 10); every group has a legend entry. Axis labels carry the units. Writes `STEM.png` and `STEM.svg`
-/// (900 × 600 px).
+/// (Tableau 10); every group has a legend entry. Axis labels carry the units. Writes
+/// `STEM.png` and `STEM.svg` (900 × 600 px).
 pub fn scatter(
     stem: &Path,
     groups: &[(&str, &[(f64, f64)])],

@@ -834,9 +834,10 @@ fn fill(
     Ok(summary)
 }
 
-/// The study's pictures (PNG and SVG): for `ic` the reachable region (flat / heel pivot) with the trials marked by
-/// outcome; for the others the right leg's hip, knee and ankle angles over the first period of
-/// up to ten cases (for `costs`, the first subject's double supports). Returns the PNG names.
+/// The study's pictures (PNG and SVG): for `ic` the reachable region (flat / heel pivot) with
+/// the trials marked by outcome; for the others the right leg's hip, knee and ankle angles over
+/// the first period of up to ten cases (for `costs`, the first subject's double supports).
+/// Returns the PNG names.
 fn write_plots(
     dir: &Path,
     kind: StudyKind,
