@@ -437,7 +437,10 @@ pub fn simulate(
                 .find(|p: &&PeriodResult| p.kind == kind)
                 .and_then(|p| p.first_plan.clone()),
         );
-        let result = controller.run(&mut state, &mut recorder);
+        let mut result = controller.run(&mut state, &mut recorder);
+        if settings.periods.is_none() {
+            stumble_test(plant, config, targets, &state, &mut result);
+        }
         let ok = matches!(result.end, PeriodEnd::Event { .. });
         periods.push(result);
         progress(index + 1, total);
@@ -465,6 +468,44 @@ pub fn simulate(
         last: state,
         completed,
         max_state_jump,
+    }
+}
+
+/// A single support that ended by a heel strike with a step shorter than
+/// `mpc.stumble_step_fraction` of the step-length target ends the walk as a fall (a stumble):
+/// the step is the swing heel's x minus the stance heel's x at heel strike, as the stride
+/// metrics measure it. [`simulate`] applies it to walks of whole strides.
+pub fn stumble_test(
+    plant: &Plant,
+    config: &MpcConfig,
+    targets: &GaitTargets,
+    state: &PlantState,
+    result: &mut PeriodResult,
+) {
+    let fraction = config.mpc.stumble_step_fraction;
+    let PeriodEnd::Event { time, .. } = result.end else {
+        return;
+    };
+    if result.kind != PeriodKind::SingleSupport || fraction <= 0.0 {
+        return;
+    }
+    let heel = |side: Side| match side {
+        Side::Right => 0,
+        Side::Left => 2,
+    };
+    let positions = plant.contact_positions(&state.q);
+    let swing = crate::mpc::law::other(result.lead);
+    let step = positions[heel(swing)][0] - positions[heel(result.lead)][0];
+    if step < fraction * targets.step_length_m {
+        result.end = PeriodEnd::Fell {
+            time,
+            reason: format!(
+                "stumbled: a {step:.3} m {} step, under {:.0} % of the {:.3} m target",
+                swing.name(),
+                100.0 * fraction,
+                targets.step_length_m
+            ),
+        };
     }
 }
 

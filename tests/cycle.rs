@@ -235,6 +235,63 @@ fn toe_off_states_put_the_feet_where_asked() {
 }
 
 /// The walk ratio gives the step length from the speed and back.
+/// A heel strike whose step is under `mpc.stumble_step_fraction` of the target ends the walk
+/// as a fall. The initial state (left heel strike; the right foot on its toe, its heel
+/// raised) stands for the end of a right single support.
+#[test]
+fn a_short_step_is_a_stumble() {
+    let p = prepared("subject2", MpcConfig::default_preset());
+    let period = || gaitmpc::mpc::PeriodResult {
+        kind: PeriodKind::SingleSupport,
+        lead: Side::Right,
+        start_s: 0.0,
+        end: PeriodEnd::Event {
+            time: 0.0,
+            point: 2,
+        },
+        steps: Vec::new(),
+        contact_events: Vec::new(),
+        start_state: [0.0; 18],
+        end_state: [0.0; 18],
+        first_plan: None,
+    };
+    let outcome = |config: &MpcConfig, targets: &cycle::GaitTargets| {
+        let mut result = period();
+        cycle::stumble_test(&p.plant, config, targets, &p.initial, &mut result);
+        result.end
+    };
+    let config = &p.inputs.config;
+    let heels = p.plant.contact_positions(&p.initial.q);
+    let step = heels[2][0] - heels[0][0];
+    assert!(step > 0.5 * p.targets.step_length_m, "{step}");
+    // No stumble at the default half of the measured step.
+    assert!(matches!(
+        outcome(config, &p.targets),
+        PeriodEnd::Event { .. }
+    ));
+    // Against a 1.5 m target it is under half: a fall, named as a stumble with the step.
+    let mut long = p.targets;
+    long.step_length_m = 1.5;
+    match outcome(config, &long) {
+        PeriodEnd::Fell { time, reason } => {
+            assert_eq!(time, 0.0);
+            assert!(
+                reason.starts_with(&format!("stumbled: a {step:.3} m")),
+                "{reason}"
+            );
+            assert!(
+                reason.contains("left step, under 50 % of the 1.500 m target"),
+                "{reason}"
+            );
+        }
+        other => panic!("expected a stumble, got {other:?}"),
+    }
+    // 0 switches the test off.
+    let mut off = config.clone();
+    off.mpc.stumble_step_fraction = 0.0;
+    assert!(matches!(outcome(&off, &long), PeriodEnd::Event { .. }));
+}
+
 #[test]
 fn walk_ratio_relation_round_trips() {
     for speed in [0.8, 1.0, 1.25, 1.6] {

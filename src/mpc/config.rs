@@ -126,6 +126,19 @@ pub struct MpcSettings {
     /// trust radius 1e-3 could not repair; docs/mpc.md).
     #[serde(default)]
     pub fresh_second_step: bool,
+    /// Solve a period's first step also from the previous same-kind period's first plan (the
+    /// recovery starting point, with the recovery iteration cap) even when the primary
+    /// solve's plan may be applied, and apply the one with the lower objective: first solves
+    /// from the normal-moment guess can end in local optima with costs 10–100× the best
+    /// (measured, docs/mpc.md).
+    #[serde(default)]
+    pub first_step_seed_start: bool,
+    /// A walk of whole strides ends as a fall (a stumble) at a heel strike whose step is
+    /// shorter than this fraction of the step-length target: the controller has lost the gait
+    /// (shuffling steps of 0.1–0.2 m, the body slowing to a stop or moving backwards, were
+    /// counted as completed strides before; docs/mpc.md). 0: no such test.
+    #[serde(default = "stumble_step_fraction")]
+    pub stumble_step_fraction: f64,
     /// Initial guess of every basis coefficient at a period's first step (N·m); 0 by default.
     /// The thesis's Fig. 4.7 scales its Laguerre initial guess by 1 and 100
     /// (`gait study actuation`).
@@ -174,6 +187,10 @@ fn toe_height_at_heel_strike() -> f64 {
 
 fn yes() -> bool {
     true
+}
+
+fn stumble_step_fraction() -> f64 {
+    0.5
 }
 
 /// PD control of the two joints the MPC does not drive (thesis Table 3.1).
@@ -405,6 +422,8 @@ impl MpcConfig {
                 recovery_iterations: 40,
                 recovery_solves: 6,
                 fresh_second_step: true,
+                first_step_seed_start: false,
+                stumble_step_fraction: stumble_step_fraction(),
                 initial_coefficient_nm: 0.0,
                 initial_guess_normal_moments: true,
                 screen_qp_rows: false,
@@ -593,7 +612,7 @@ impl MpcConfig {
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
         // (field, value, lowest, highest, unit), checked in this order.
         #[rustfmt::skip]
-        let ranges: [(&str, f64, f64, f64, &str); 49] = [
+        let ranges: [(&str, f64, f64, f64, &str); 50] = [
             ("mpc.internal_step_s", m.internal_step_s, 1e-4, 0.05, "s"),
             ("mpc.control_window_s", m.control_window_s, m.internal_step_s, 0.2, "s"),
             ("mpc.basis_functions", m.basis_functions as f64, 4.0, 40.0, ""),
@@ -609,6 +628,7 @@ impl MpcConfig {
             // Below the 1e-3 floor of a continuing step's initial radius (mpc/mod.rs), which
             // the SQP settings require to be at least the minimum.
             ("mpc.trust_radius_min", m.trust_radius_min, 1e-14, 1e-4, ""),
+            ("mpc.stumble_step_fraction", m.stumble_step_fraction, 0.0, 0.95, ""),
             ("pd.hat_kp_nm_per_rad", p.hat_kp_nm_per_rad, 0.0, 1e5, "N*m/rad"),
             ("pd.hat_kd_nms_per_rad", p.hat_kd_nms_per_rad, 0.0, 1e4, "N*m*s/rad"),
             ("pd.hat_target_deg", p.hat_target_deg, -45.0, 45.0, "deg"),

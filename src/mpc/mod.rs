@@ -715,13 +715,23 @@ impl<'a> PeriodController<'a> {
         }
         let mut totals = (0usize, 0usize, 0.0f64, 0.0f64);
         let attempts = candidates.len();
+        // With `first_step_seed_start`, a first step whose primary plan may be applied is also
+        // solved from the previous same-kind period's first plan; the lower objective wins.
+        let compare_seed = first
+            && config.mpc.first_step_seed_start
+            && candidates.last().is_some_and(|c| c.1 == "previous period");
+        let mut provisional: Option<(Solved, &'static str, bool)> = None;
         for (attempt, (plan, origin)) in candidates.into_iter().enumerate() {
             let recovery = attempt > 0;
-            if recovery {
+            let comparing = recovery && provisional.is_some();
+            if recovery && !comparing {
                 if self.recovery_solves_left == 0 {
                     break;
                 }
                 self.recovery_solves_left -= 1;
+            }
+            if comparing && origin != "previous period" {
+                continue;
             }
             let mut settings = sqp_settings(
                 config,
@@ -742,23 +752,8 @@ impl<'a> PeriodController<'a> {
                 settings.penalty_initial =
                     penalty.clamp(settings.penalty_initial, settings.penalty_max);
             }
-            self.solver
-                .set_settings(settings)
-                .expect("valid SQP settings");
-            let law = ControlLaw {
-                roles: self.law.roles.clone(),
-                base: self.law.base.clone(),
-                plan,
-            };
-            let mut problem =
-                MpcProblem::new(&setup, config, &self.internal, &law, t0, x0, active.clone());
-            let steps = problem.rollout_nodes();
-            let z0 = problem.initial_point();
-            if std::env::var_os("GAITMPC_DEBUG_FD").is_some() {
-                fd_check(&mut problem, &z0);
-            }
-            let result = self.solver.solve(&mut problem, &z0);
-            let s = &result.stats;
+            let solved = self.solve_candidate(&setup, x0, &active, t0, plan, settings, origin);
+            let s = &solved.result.stats;
             totals.0 += s.iterations;
             totals.1 += s.qp_iterations;
             totals.2 += s.qp_time.as_secs_f64();
@@ -766,16 +761,8 @@ impl<'a> PeriodController<'a> {
             if s.trust_radius.is_finite() && s.penalty.is_finite() && s.trust_radius > 0.0 {
                 self.solver_state = Some((s.trust_radius, s.penalty));
             }
-            if std::env::var_os("GAITMPC_DEBUG_SQP").is_some() {
-                debug_sqp(&mut problem, &z0, &result, t0, origin);
-            }
-            if std::env::var_os("GAITMPC_DEBUG_PLAN").is_some() {
-                debug_plan(&mut problem, &result, t0);
-            }
-            if std::env::var_os("GAITMPC_DEBUG_LINE").is_some() {
-                debug_line(&mut problem, &result);
-            }
-            let warm_violation = result
+            let warm_violation = solved
+                .result
                 .history
                 .first()
                 .map(|h| h.constraint_violation)
@@ -784,81 +771,220 @@ impl<'a> PeriodController<'a> {
                 config.mpc.apply_improving_plans && s.constraint_violation < 0.5 * warm_violation;
             let usable = (s.constraint_violation <= USABLE_VIOLATION || improves)
                 && s.objective.is_finite()
-                && !result.x.is_empty();
+                && solved.decoded.is_some();
             let applied = s.status.is_success() || usable;
+            if comparing {
+                let (best, best_origin, best_recovery) = provisional
+                    .take()
+                    .expect("a provisional plan is being compared");
+                let (winner, winner_origin, winner_recovery) =
+                    if applied && s.objective < best.result.stats.objective {
+                        (solved, origin, true)
+                    } else {
+                        (best, best_origin, best_recovery)
+                    };
+                return self.adopt(
+                    winner,
+                    true,
+                    winner_origin,
+                    winner_recovery,
+                    attempt == 0,
+                    t0,
+                    state,
+                    started,
+                    totals,
+                );
+            }
+            if applied && compare_seed && attempt == 0 {
+                provisional = Some((solved, origin, recovery));
+                continue;
+            }
             let last = attempt + 1 == attempts || self.recovery_solves_left == 0;
             if !(applied || last) {
-                if attempt == 0 && !result.x.is_empty() && s.objective.is_finite() {
+                if attempt == 0 && s.objective.is_finite() {
                     // Remembered in case no candidate succeeds.
-                    let (coefficients, _, end_time) = problem.decode(&result.x);
-                    self.continuation = Some((coefficients, end_time));
+                    if let Some((coefficients, _, end_time)) = &solved.decoded {
+                        self.continuation = Some((coefficients.clone(), *end_time));
+                    }
                 }
                 continue;
             }
-            let nc = self.internal.constraint_count();
-            let predicted_forces = problem
-                .rollout
-                .lambdas
-                .first()
-                .map(|l| l[..nc].to_vec())
-                .unwrap_or_default();
-            let plant_forces = {
-                let command = LawCommand { law: &self.law };
-                self.plant
-                    .acceleration(t0, &state.q, &state.qd, &state.contacts, &command)
-                    .2
-            };
-            if applied {
-                let (coefficients, heel_off, end_time) = problem.decode(&result.x);
-                self.law.plan.coefficients = coefficients;
-                self.law.plan.end_time = end_time;
-                if matches!(problem.switch(), Some(problem::Switch::HeelOff(_)))
-                    && heel_off.is_some()
-                {
-                    self.heel_off_time = heel_off;
-                }
-                self.continuation = None;
-                if self.first_plan.is_none() {
-                    self.first_plan = Some((
-                        self.law.plan.coefficients.clone(),
-                        end_time - self.setup.start_time,
-                    ));
-                }
-            } else if attempt == 0 && !result.x.is_empty() && s.objective.is_finite() {
-                let (coefficients, _, end_time) = problem.decode(&result.x);
-                self.continuation = Some((coefficients, end_time));
-            }
-            if self.diagnose && !result.x.is_empty() {
-                // On the solve's own grid and segments, at its result.
-                self.diagnostics = problem.diagnostics(&result.x).ok();
-            }
-            let status = if recovery {
-                format!("{} (recovery from {origin})", status_name(&s.status))
-            } else {
-                status_name(&s.status)
-            };
-            return StepStats {
-                t: t0,
-                horizon_steps: steps,
-                variables: z0.len(),
-                sqp_iterations: totals.0,
-                qp_iterations: totals.1,
-                qp_time_s: totals.2,
-                evaluation_time_s: totals.3,
-                wall_time_s: started.elapsed().as_secs_f64(),
-                constraint_violation: s.constraint_violation,
-                kkt_residual: s.kkt_residual,
-                objective: s.objective,
-                status,
+            return self.adopt(
+                solved,
                 applied,
-                held: false,
-                planned_end_s: self.law.plan.end_time,
-                predicted_forces,
-                plant_forces,
-            };
+                origin,
+                recovery,
+                attempt == 0,
+                t0,
+                state,
+                started,
+                totals,
+            );
         }
         unreachable!("the last candidate always returns")
     }
+
+    /// One SQP solve of the step's NLP from `plan`.
+    #[allow(clippy::too_many_arguments)]
+    fn solve_candidate(
+        &mut self,
+        setup: &PeriodSetup,
+        x0: State,
+        active: &[usize],
+        t0: f64,
+        plan: Plan,
+        settings: SqpSettings,
+        origin: &str,
+    ) -> Solved {
+        self.solver
+            .set_settings(settings)
+            .expect("valid SQP settings");
+        let law = ControlLaw {
+            roles: self.law.roles.clone(),
+            base: self.law.base.clone(),
+            plan,
+        };
+        let mut problem = MpcProblem::new(
+            setup,
+            self.config,
+            &self.internal,
+            &law,
+            t0,
+            x0,
+            active.to_vec(),
+        );
+        let steps = problem.rollout_nodes();
+        let z0 = problem.initial_point();
+        if std::env::var_os("GAITMPC_DEBUG_FD").is_some() {
+            fd_check(&mut problem, &z0);
+        }
+        let result = self.solver.solve(&mut problem, &z0);
+        if std::env::var_os("GAITMPC_DEBUG_SQP").is_some() {
+            debug_sqp(&mut problem, &z0, &result, t0, origin);
+        }
+        if std::env::var_os("GAITMPC_DEBUG_PLAN").is_some() {
+            debug_plan(&mut problem, &result, t0);
+        }
+        if std::env::var_os("GAITMPC_DEBUG_LINE").is_some() {
+            debug_line(&mut problem, &result);
+        }
+        let nc = self.internal.constraint_count();
+        let predicted_forces = problem
+            .rollout
+            .lambdas
+            .first()
+            .map(|l| l[..nc].to_vec())
+            .unwrap_or_default();
+        let decoded = (!result.x.is_empty()).then(|| problem.decode(&result.x));
+        let heel_off_switch = matches!(problem.switch(), Some(problem::Switch::HeelOff(_)));
+        let diagnostics = if self.diagnose && !result.x.is_empty() {
+            // On the solve's own grid and segments, at its result.
+            problem.diagnostics(&result.x).ok()
+        } else {
+            None
+        };
+        Solved {
+            result,
+            steps,
+            variables: z0.len(),
+            decoded,
+            heel_off_switch,
+            predicted_forces,
+            diagnostics,
+        }
+    }
+
+    /// Applies a solve's plan (when `applied`) or remembers it for the next step, and returns
+    /// the step's statistics.
+    #[allow(clippy::too_many_arguments)]
+    fn adopt(
+        &mut self,
+        solved: Solved,
+        applied: bool,
+        origin: &str,
+        recovery: bool,
+        primary: bool,
+        t0: f64,
+        state: &PlantState,
+        started: Instant,
+        totals: (usize, usize, f64, f64),
+    ) -> StepStats {
+        let Solved {
+            result,
+            steps,
+            variables,
+            decoded,
+            heel_off_switch,
+            predicted_forces,
+            diagnostics,
+        } = solved;
+        let s = &result.stats;
+        let plant_forces = {
+            let command = LawCommand { law: &self.law };
+            self.plant
+                .acceleration(t0, &state.q, &state.qd, &state.contacts, &command)
+                .2
+        };
+        if applied {
+            let (coefficients, heel_off, end_time) = decoded.expect("an applied plan has a result");
+            self.law.plan.coefficients = coefficients;
+            self.law.plan.end_time = end_time;
+            if heel_off_switch && heel_off.is_some() {
+                self.heel_off_time = heel_off;
+            }
+            self.continuation = None;
+            if self.first_plan.is_none() {
+                self.first_plan = Some((
+                    self.law.plan.coefficients.clone(),
+                    end_time - self.setup.start_time,
+                ));
+            }
+        } else if primary
+            && s.objective.is_finite()
+            && let Some((coefficients, _, end_time)) = decoded
+        {
+            self.continuation = Some((coefficients, end_time));
+        }
+        if self.diagnose {
+            self.diagnostics = diagnostics;
+        }
+        let status = if recovery {
+            format!("{} (recovery from {origin})", status_name(&s.status))
+        } else {
+            status_name(&s.status)
+        };
+        StepStats {
+            t: t0,
+            horizon_steps: steps,
+            variables,
+            sqp_iterations: totals.0,
+            qp_iterations: totals.1,
+            qp_time_s: totals.2,
+            evaluation_time_s: totals.3,
+            wall_time_s: started.elapsed().as_secs_f64(),
+            constraint_violation: s.constraint_violation,
+            kkt_residual: s.kkt_residual,
+            objective: s.objective,
+            status,
+            applied,
+            held: false,
+            planned_end_s: self.law.plan.end_time,
+            predicted_forces,
+            plant_forces,
+        }
+    }
+}
+
+/// The outcome of one SQP solve of a step's NLP.
+struct Solved {
+    result: crate::solver::SqpResult,
+    steps: usize,
+    variables: usize,
+    /// The result's plan (coefficients, heel-off time, end time), when there is a result.
+    decoded: Option<(Vec<f64>, Option<f64>, f64)>,
+    heel_off_switch: bool,
+    predicted_forces: Vec<f64>,
+    diagnostics: Option<PlanDiagnostics>,
 }
 
 /// Debug trace of one solve (`GAITMPC_DEBUG_SQP`).
