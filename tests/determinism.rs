@@ -194,6 +194,7 @@ fn rollout_bits() -> Vec<u64> {
             basis: Arc::new(basis),
             coefficients: coefficients.clone(),
             end_time: 0.3,
+            path: None,
         },
     };
     let active: Vec<usize> = (0..4 * n).collect();

@@ -139,6 +139,14 @@ pub struct MpcSettings {
     /// counted as completed strides before; docs/mpc.md). 0: no such test.
     #[serde(default = "stumble_step_fraction")]
     pub stumble_step_fraction: f64,
+    /// Proportional gain (N·m/rad) with which the plant's MPC joints track the applied plan's
+    /// predicted joint angles between re-plans (`law::PlannedPath`); 0 with a zero
+    /// `tracking_kd_nms_per_rad`: pure feed-forward, the thesis's loop.
+    #[serde(default)]
+    pub tracking_kp_nm_per_rad: f64,
+    /// Derivative gain (N·m·s/rad) of that tracking.
+    #[serde(default)]
+    pub tracking_kd_nms_per_rad: f64,
     /// Initial guess of every basis coefficient at a period's first step (N·m); 0 by default.
     /// The thesis's Fig. 4.7 scales its Laguerre initial guess by 1 and 100
     /// (`gait study actuation`).
@@ -424,6 +432,8 @@ impl MpcConfig {
                 fresh_second_step: true,
                 first_step_seed_start: false,
                 stumble_step_fraction: stumble_step_fraction(),
+                tracking_kp_nm_per_rad: 0.0,
+                tracking_kd_nms_per_rad: 0.0,
                 initial_coefficient_nm: 0.0,
                 initial_guess_normal_moments: true,
                 screen_qp_rows: false,
@@ -612,7 +622,7 @@ impl MpcConfig {
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
         // (field, value, lowest, highest, unit), checked in this order.
         #[rustfmt::skip]
-        let ranges: [(&str, f64, f64, f64, &str); 50] = [
+        let ranges: [(&str, f64, f64, f64, &str); 52] = [
             ("mpc.internal_step_s", m.internal_step_s, 1e-4, 0.05, "s"),
             ("mpc.control_window_s", m.control_window_s, m.internal_step_s, 0.2, "s"),
             ("mpc.basis_functions", m.basis_functions as f64, 4.0, 40.0, ""),
@@ -629,6 +639,8 @@ impl MpcConfig {
             // the SQP settings require to be at least the minimum.
             ("mpc.trust_radius_min", m.trust_radius_min, 1e-14, 1e-4, ""),
             ("mpc.stumble_step_fraction", m.stumble_step_fraction, 0.0, 0.95, ""),
+            ("mpc.tracking_kp_nm_per_rad", m.tracking_kp_nm_per_rad, 0.0, 1e4, "N*m/rad"),
+            ("mpc.tracking_kd_nms_per_rad", m.tracking_kd_nms_per_rad, 0.0, 1e3, "N*m*s/rad"),
             ("pd.hat_kp_nm_per_rad", p.hat_kp_nm_per_rad, 0.0, 1e5, "N*m/rad"),
             ("pd.hat_kd_nms_per_rad", p.hat_kd_nms_per_rad, 0.0, 1e4, "N*m*s/rad"),
             ("pd.hat_target_deg", p.hat_target_deg, -45.0, 45.0, "deg"),

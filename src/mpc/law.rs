@@ -230,6 +230,49 @@ pub struct Plan {
     pub coefficients: Vec<f64>,
     /// Planned time of the period's ending event (s).
     pub end_time: f64,
+    /// The internal model's predicted motion under this plan, which the plant's MPC joints
+    /// track (`mpc.tracking_kp_nm_per_rad`); `None`: pure feed-forward.
+    pub path: Option<Arc<PlannedPath>>,
+}
+
+/// The predicted motion of an applied plan and the gains with which the plant's MPC joints
+/// follow it: on top of the plan's torque, joint j at coordinate i gets
+/// `K_p·(q_ref,i(t) − q_i) + K_d·(q̇_ref,i(t) − q̇_i)`, the reference linearly interpolated
+/// between the prediction's nodes and absent outside them. Inside the prediction the term is
+/// zero (the prediction is its own reference), so the MPC's problem does not change; in the
+/// plant it acts on the model–plant mismatch and on plans that run stale when a solve fails.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlannedPath {
+    /// Node times (s), increasing.
+    pub times: Vec<f64>,
+    /// Node states (q, q̇).
+    pub states: Vec<[f64; NX]>,
+    /// Proportional gain (N·m/rad).
+    pub kp: f64,
+    /// Derivative gain (N·m·s/rad).
+    pub kd: f64,
+}
+
+impl PlannedPath {
+    /// The reference (q, q̇) at `t`, or `None` outside the nodes' span.
+    pub fn at(&self, t: f64) -> Option<([f64; NQ], [f64; NQ])> {
+        let (first, last) = (*self.times.first()?, *self.times.last()?);
+        if !(first..=last).contains(&t) || self.times.len() < 2 {
+            return None;
+        }
+        let k = self
+            .times
+            .partition_point(|&node| node <= t)
+            .clamp(1, self.times.len() - 1);
+        let (t0, t1) = (self.times[k - 1], self.times[k]);
+        let w = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
+        let (a, b) = (&self.states[k - 1], &self.states[k]);
+        let blend = |i: usize| a[i] + w * (b[i] - a[i]);
+        Some((
+            std::array::from_fn(blend),
+            std::array::from_fn(|i| blend(NQ + i)),
+        ))
+    }
 }
 
 impl Plan {
@@ -371,7 +414,83 @@ impl TorqueCommand for LawCommand<'_> {
     fn command(&self, t: f64, q: &Vector, qd: &Vector) -> (JointVector, JointVector) {
         let mut e = TorqueEvaluation::new();
         self.law.evaluate(t, q, qd, None, false, &mut e);
-        let control = std::array::from_fn(|j| e.tau[j] - e.base[j]);
+        let mut control: JointVector = std::array::from_fn(|j| e.tau[j] - e.base[j]);
+        if let Some(path) = &self.law.plan.path
+            && let Some((q_ref, qd_ref)) = path.at(t)
+        {
+            for &j in &self.law.roles.mpc {
+                let i = coordinate_of_joint(j);
+                control[j] += path.kp * (q_ref[i] - q[i]) + path.kd * (qd_ref[i] - qd[i]);
+            }
+        }
         (e.base, control)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::basis::{BSplineBasis, BSplineKnots};
+
+    fn path() -> PlannedPath {
+        let state = |value: f64| std::array::from_fn(|i| value + i as f64);
+        PlannedPath {
+            times: vec![0.0, 0.01, 0.02],
+            states: vec![state(0.0), state(1.0), state(3.0)],
+            kp: 100.0,
+            kd: 10.0,
+        }
+    }
+
+    #[test]
+    fn the_reference_interpolates_between_nodes_and_ends_with_them() {
+        let path = path();
+        let (q, qd) = path.at(0.015).expect("inside the span");
+        assert!((q[0] - 2.0).abs() < 1e-12 && (q[4] - 6.0).abs() < 1e-12);
+        assert!((qd[0] - (2.0 + NQ as f64)).abs() < 1e-12);
+        assert_eq!(path.at(0.0).expect("first node").0[0], 0.0);
+        assert_eq!(path.at(0.02).expect("last node").0[0], 3.0);
+        assert!(path.at(-1e-9).is_none() && path.at(0.020_000_1).is_none());
+    }
+
+    /// The plant's command adds the tracking term on the MPC joints only; the law the
+    /// prediction evaluates does not have it.
+    #[test]
+    fn tracking_acts_on_the_mpc_joints_of_the_plant_command() {
+        let pd = crate::mpc::MpcConfig::default_preset().pd;
+        let basis = BSplineBasis::new(0.0, 0.3, 8, BSplineKnots::Clamped).expect("a basis");
+        let mut law = ControlLaw {
+            roles: JointRoles::single_support(Side::Left, &pd),
+            base: Arc::new(BaseTorques::zero()),
+            plan: Plan {
+                basis: Arc::new(basis),
+                coefficients: vec![1.0; 32],
+                end_time: 0.3,
+                path: None,
+            },
+        };
+        let (q, qd) = ([0.0; NQ], [0.0; NQ]);
+        let untracked = LawCommand { law: &law }.command(0.015, &q, &qd).1;
+        law.plan.path = Some(Arc::new(path()));
+        let tracked = LawCommand { law: &law }.command(0.015, &q, &qd).1;
+        let (q_ref, qd_ref) = path().at(0.015).expect("inside");
+        for j in 0..NJ {
+            let i = coordinate_of_joint(j);
+            let expected = if law.roles.mpc.contains(&j) {
+                100.0 * q_ref[i] + 10.0 * qd_ref[i]
+            } else {
+                0.0
+            };
+            assert!(
+                (tracked[j] - untracked[j] - expected).abs() < 1e-9,
+                "joint {j}"
+            );
+        }
+        let mut e = TorqueEvaluation::new();
+        law.evaluate(0.015, &q, &qd, None, false, &mut e);
+        let mut without = TorqueEvaluation::new();
+        law.plan.path = None;
+        law.evaluate(0.015, &q, &qd, None, false, &mut without);
+        assert_eq!(e.tau, without.tau);
     }
 }

@@ -26,7 +26,7 @@ pub mod rollout;
 pub use config::{
     BasisKind, DoubleSupportJoints, MpcConfig, PdSettings, ToeOffRule, VelocityReference,
 };
-pub use law::{ControlLaw, JointRoles, LawCommand, Plan};
+pub use law::{ControlLaw, JointRoles, LawCommand, Plan, PlannedPath};
 pub use problem::{MpcProblem, PeriodKind, PeriodSetup, PlanDiagnostics, TerminalDiagnostics};
 
 use crate::basis::{
@@ -290,6 +290,7 @@ impl<'a> PeriodController<'a> {
             basis,
             coefficients,
             end_time: nominal_end,
+            path: None,
         };
         let base = if config.mpc.base_torques {
             base
@@ -876,6 +877,22 @@ impl<'a> PeriodController<'a> {
             .map(|l| l[..nc].to_vec())
             .unwrap_or_default();
         let decoded = (!result.x.is_empty()).then(|| problem.decode(&result.x));
+        let tracking = (
+            self.config.mpc.tracking_kp_nm_per_rad,
+            self.config.mpc.tracking_kd_nms_per_rad,
+        );
+        let path = if decoded.is_some() && (tracking.0 > 0.0 || tracking.1 > 0.0) {
+            problem.predicted_path(&result.x).map(|(times, states)| {
+                Arc::new(PlannedPath {
+                    times,
+                    states,
+                    kp: tracking.0,
+                    kd: tracking.1,
+                })
+            })
+        } else {
+            None
+        };
         let heel_off_switch = matches!(problem.switch(), Some(problem::Switch::HeelOff(_)));
         let diagnostics = if self.diagnose && !result.x.is_empty() {
             // On the solve's own grid and segments, at its result.
@@ -891,6 +908,7 @@ impl<'a> PeriodController<'a> {
             heel_off_switch,
             predicted_forces,
             diagnostics,
+            path,
         }
     }
 
@@ -917,6 +935,7 @@ impl<'a> PeriodController<'a> {
             heel_off_switch,
             predicted_forces,
             diagnostics,
+            path,
         } = solved;
         let s = &result.stats;
         let plant_forces = {
@@ -929,6 +948,7 @@ impl<'a> PeriodController<'a> {
             let (coefficients, heel_off, end_time) = decoded.expect("an applied plan has a result");
             self.law.plan.coefficients = coefficients;
             self.law.plan.end_time = end_time;
+            self.law.plan.path = path;
             if heel_off_switch && heel_off.is_some() {
                 self.heel_off_time = heel_off;
             }
@@ -985,6 +1005,8 @@ struct Solved {
     heel_off_switch: bool,
     predicted_forces: Vec<f64>,
     diagnostics: Option<PlanDiagnostics>,
+    /// The prediction at the result, for the plant's tracking (when its gains are set).
+    path: Option<Arc<PlannedPath>>,
 }
 
 /// Debug trace of one solve (`GAITMPC_DEBUG_SQP`).

@@ -799,6 +799,12 @@ impl<'a> MpcProblem<'a> {
     /// terminal step length and heel height and their sensitivities to the decision vector
     /// (the singular values of the 2 × n matrix, scaled by the variables' scaling), and for any
     /// period the effort Σ τ² Δt (N²·m²·s) and the peak |τ| (N·m) of each MPC joint.
+    /// The prediction's node times and states at `z`, or `None` when it does not evaluate.
+    pub fn predicted_path(&mut self, z: &[f64]) -> Option<(Vec<f64>, Vec<State>)> {
+        self.predict(z, false).ok()?;
+        Some((self.rollout.times.clone(), self.rollout.states.clone()))
+    }
+
     pub fn diagnostics(&mut self, z: &[f64]) -> Result<PlanDiagnostics, EvaluationError> {
         self.predict(z, true)?;
         let last = self.rollout.nodes() - 1;
