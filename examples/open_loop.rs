@@ -53,6 +53,7 @@ fn main() {
             basis: Arc::new(basis),
             coefficients: vec![0.0; roles.mpc.len() * functions],
             end_time: state.t + nominal,
+            path: None,
         },
         roles,
         base: Arc::new(base),
