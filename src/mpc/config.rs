@@ -165,10 +165,12 @@ pub struct MpcSettings {
     #[serde(default)]
     pub screen_qp_rows: bool,
     /// Trust radius (the SQP's scaled max-norm) below which a solve stops as making no
-    /// progress. Default 1e-10, the solver's own. 1e-6 stops solves whose region collapsed
-    /// instead of letting them crawl (Subject 2's one cycle 14.9 → 10.3 s), but moved the
-    /// chaotic closed loop: five strides 22 of 30 instead of 23, the IC study 15 of 20
-    /// instead of 16 (docs/mpc.md).
+    /// progress. Default 1e-6: solves whose region has collapsed stop instead of crawling
+    /// (Subject 2's one cycle 14.9 → 10.3 s; its second single support's first solve spent
+    /// 279 of 300 iterations at radii below 1e-6 moving the plan by 1.2e-6 in all). Five
+    /// strides over four input perturbations 19, 15, 15, 15 of 30 against the solver's own
+    /// 1e-10 (the faithful preset's) 18, 14, 15, 13; IC study 15 of 20 instead of 16
+    /// (docs/mpc.md).
     #[serde(default = "solver_trust_radius_min")]
     pub trust_radius_min: f64,
 }
@@ -437,7 +439,7 @@ impl MpcConfig {
                 initial_coefficient_nm: 0.0,
                 initial_guess_normal_moments: true,
                 screen_qp_rows: false,
-                trust_radius_min: solver_trust_radius_min(),
+                trust_radius_min: 1e-6,
                 single_support_switches: false,
                 double_support_switches: true,
             },
@@ -515,6 +517,7 @@ impl MpcConfig {
         c.mpc.recovery_solves = 0;
         c.mpc.fresh_second_step = false;
         c.mpc.initial_guess_normal_moments = false;
+        c.mpc.trust_radius_min = solver_trust_radius_min();
         // Its only single-support cost, next to the step-length equality; kept at the weight
         // its studies were measured with (the default's is 1e5).
         c.costs.single_support.step_length = 1.0e4;

@@ -1312,15 +1312,23 @@ mod tests {
         );
     }
 
-    /// The configured trust-radius floor reaches the SQP settings of every step, and both
-    /// presets keep the solver's own.
+    /// The configured trust-radius floor reaches the SQP settings of every step; the default
+    /// preset's is 1e-6, the faithful one keeps the solver's own.
     #[test]
     fn trust_radius_min_reaches_the_solver() {
         let solver_default = SqpSettings::default().trust_radius_min;
+        assert_eq!(MpcConfig::default_preset().mpc.trust_radius_min, 1e-6);
+        assert_eq!(
+            MpcConfig::faithful_preset().mpc.trust_radius_min,
+            solver_default
+        );
         for mut config in [MpcConfig::default_preset(), MpcConfig::faithful_preset()] {
-            assert_eq!(config.mpc.trust_radius_min, solver_default);
-            config.mpc.trust_radius_min = 1e-6;
-            assert_eq!(sqp_settings(&config, 8).trust_radius_min, 1e-6);
+            assert_eq!(
+                sqp_settings(&config, 8).trust_radius_min,
+                config.mpc.trust_radius_min
+            );
+            config.mpc.trust_radius_min = 1e-8;
+            assert_eq!(sqp_settings(&config, 8).trust_radius_min, 1e-8);
         }
     }
 }
