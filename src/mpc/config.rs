@@ -166,7 +166,7 @@ pub struct MpcSettings {
     pub screen_qp_rows: bool,
     /// Trust radius (the SQP's scaled max-norm) below which a solve stops as making no
     /// progress. Default 1e-6: solves whose region has collapsed stop instead of crawling
-    /// (Subject 2's one cycle 14.9 → 10.3 s; its second single support's first solve spent
+    /// (Subject 2's one cycle 14.9 → 9.7 s; its second single support's first solve spent
     /// 279 of 300 iterations at radii below 1e-6 moving the plan by 1.2e-6 in all). Five
     /// strides over four input perturbations 19, 15, 15, 15 of 30 against the solver's own
     /// 1e-10 (the faithful preset's) 18, 14, 15, 13; IC study 15 of 20 instead of 16
