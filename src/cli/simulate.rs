@@ -156,6 +156,20 @@ fn print_result(out: &std::path::Path, prepared: &run::Prepared, outcome: &run::
             m.stance_pct_left, m.stance_pct_right, m.double_support_pct, m.cadence_steps_per_min
         );
     }
+    // Each later stride on one line: whether the walk stayed a walk is read here.
+    for (index, m) in outcome.strides.iter().enumerate().skip(1) {
+        println!(
+            "  stride {} from {:.3} s: cycle {:.3} s, steps L {:.3} / R {:.3} m, stance {:.1} / {:.1} %, double support {:.1} %",
+            index + 1,
+            m.start_s,
+            m.cycle_time_s,
+            m.step_length_left_m,
+            m.step_length_right_m,
+            m.stance_pct_left,
+            m.stance_pct_right,
+            m.double_support_pct
+        );
+    }
     let simulated = outcome.result.last.t - outcome.result.initial.t;
     println!(
         "  {:.2} s simulated in {:.1} s wall time",
