@@ -439,7 +439,7 @@ pub fn simulate(
         );
         let mut result = controller.run(&mut state, &mut recorder);
         if settings.periods.is_none() {
-            stumble_test(plant, config, targets, &state, &mut result);
+            stumble_test(plant, config, targets, &mut result);
         }
         let ok = matches!(result.end, PeriodEnd::Event { .. });
         periods.push(result);
@@ -474,12 +474,12 @@ pub fn simulate(
 /// A single support that ended by a heel strike with a step shorter than
 /// `mpc.stumble_step_fraction` of the step-length target ends the walk as a fall (a stumble):
 /// the step is the swing heel's x minus the stance heel's x at heel strike, as the stride
-/// metrics measure it. [`simulate`] applies it to walks of whole strides.
+/// metrics measure it, at the period's end state. [`simulate`] applies it to walks of whole
+/// strides.
 pub fn stumble_test(
     plant: &Plant,
     config: &MpcConfig,
     targets: &GaitTargets,
-    state: &PlantState,
     result: &mut PeriodResult,
 ) {
     let fraction = config.mpc.stumble_step_fraction;
@@ -493,7 +493,8 @@ pub fn stumble_test(
         Side::Right => 0,
         Side::Left => 2,
     };
-    let positions = plant.contact_positions(&state.q);
+    let q: crate::model::Vector = std::array::from_fn(|i| result.end_state[i]);
+    let positions = plant.contact_positions(&q);
     let swing = crate::mpc::law::other(result.lead);
     let step = positions[heel(swing)][0] - positions[heel(result.lead)][0];
     if step < fraction * targets.step_length_m {

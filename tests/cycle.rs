@@ -234,15 +234,21 @@ fn toe_off_states_put_the_feet_where_asked() {
     assert_eq!(lifted, [9, 13, 16], "trials with the stance toe lifted");
 }
 
-/// The walk ratio gives the step length from the speed and back.
 /// A heel strike whose step is under `mpc.stumble_step_fraction` of the target ends the walk
 /// as a fall. The initial state (left heel strike; the right foot on its toe, its heel
 /// raised) stands for the end of a right single support.
 #[test]
 fn a_short_step_is_a_stumble() {
     let p = prepared("subject2", MpcConfig::default_preset());
-    let period = || gaitmpc::mpc::PeriodResult {
-        kind: PeriodKind::SingleSupport,
+    let end_state: [f64; 18] = std::array::from_fn(|i| {
+        if i < 9 {
+            p.initial.q[i]
+        } else {
+            p.initial.qd[i - 9]
+        }
+    });
+    let period = |kind| gaitmpc::mpc::PeriodResult {
+        kind,
         lead: Side::Right,
         start_s: 0.0,
         end: PeriodEnd::Event {
@@ -252,19 +258,22 @@ fn a_short_step_is_a_stumble() {
         steps: Vec::new(),
         contact_events: Vec::new(),
         start_state: [0.0; 18],
-        end_state: [0.0; 18],
+        end_state,
         first_plan: None,
     };
-    let outcome = |config: &MpcConfig, targets: &cycle::GaitTargets| {
-        let mut result = period();
-        cycle::stumble_test(&p.plant, config, targets, &p.initial, &mut result);
+    let outcome_of = |kind, config: &MpcConfig, targets: &cycle::GaitTargets| {
+        let mut result = period(kind);
+        cycle::stumble_test(&p.plant, config, targets, &mut result);
         result.end
+    };
+    let outcome = |config: &MpcConfig, targets: &cycle::GaitTargets| {
+        outcome_of(PeriodKind::SingleSupport, config, targets)
     };
     let config = &p.inputs.config;
     let heels = p.plant.contact_positions(&p.initial.q);
     let step = heels[2][0] - heels[0][0];
     assert!(step > 0.5 * p.targets.step_length_m, "{step}");
-    // No stumble at the default half of the measured step.
+    // The step is above half the target: no stumble at the default fraction.
     assert!(matches!(
         outcome(config, &p.targets),
         PeriodEnd::Event { .. }
@@ -290,8 +299,14 @@ fn a_short_step_is_a_stumble() {
     let mut off = config.clone();
     off.mpc.stumble_step_fraction = 0.0;
     assert!(matches!(outcome(&off, &long), PeriodEnd::Event { .. }));
+    // Double supports are not tested.
+    assert!(matches!(
+        outcome_of(PeriodKind::DoubleSupport, config, &long),
+        PeriodEnd::Event { .. }
+    ));
 }
 
+/// The walk ratio gives the step length from the speed and back.
 #[test]
 fn walk_ratio_relation_round_trips() {
     for speed in [0.8, 1.0, 1.25, 1.6] {

@@ -128,9 +128,12 @@ pub struct MpcSettings {
     pub fresh_second_step: bool,
     /// Solve a period's first step also from the previous same-kind period's first plan (the
     /// recovery starting point, with the recovery iteration cap) even when the primary
-    /// solve's plan may be applied, and apply the one with the lower objective: first solves
+    /// solve's plan may be applied, and apply the feasible one with the lower objective
+    /// (status "… (lower objective from previous period)" when the seed's wins): first solves
     /// from the normal-moment guess can end in local optima with costs 10–100× the best
-    /// (measured, docs/mpc.md).
+    /// (measured, docs/mpc.md). Acts only with the B-spline basis, `recovery_iterations` > 0
+    /// and a previous period of the same kind; the extra solve is not charged to
+    /// `recovery_solves`.
     #[serde(default)]
     pub first_step_seed_start: bool,
     /// A walk of whole strides ends as a fall (a stumble) at a heel strike whose step is
@@ -168,11 +171,15 @@ pub struct MpcSettings {
     /// progress. Default 1e-6: solves whose region has collapsed stop instead of crawling
     /// (Subject 2's one cycle 14.9 → 9.7 s; its second single support's first solve spent
     /// 279 of 300 iterations at radii below 1e-6 moving the plan by 1.2e-6 in all). Five
-    /// strides over four input perturbations 19, 15, 15, 15 of 30 against the solver's own
-    /// 1e-10 (the faithful preset's) 18, 14, 15, 13; IC study 15 of 20 instead of 16
-    /// (docs/mpc.md).
-    #[serde(default = "solver_trust_radius_min")]
+    /// strides over four inputs (nominal and three perturbations) 19, 15, 15, 15 of 30
+    /// against 18, 14, 15, 13 with the solver's own 1e-10 (the faithful preset's); IC study
+    /// 15 of 20 instead of 16 (docs/mpc.md).
+    #[serde(default = "default_trust_radius_min")]
     pub trust_radius_min: f64,
+}
+
+fn default_trust_radius_min() -> f64 {
+    1e-6
 }
 
 fn solver_trust_radius_min() -> f64 {
@@ -439,7 +446,7 @@ impl MpcConfig {
                 initial_coefficient_nm: 0.0,
                 initial_guess_normal_moments: true,
                 screen_qp_rows: false,
-                trust_radius_min: 1e-6,
+                trust_radius_min: default_trust_radius_min(),
                 single_support_switches: false,
                 double_support_switches: true,
             },

@@ -469,7 +469,8 @@ mod tests {
                 path: None,
             },
         };
-        let (q, qd) = ([0.0; NQ], [0.0; NQ]);
+        let q: [f64; NQ] = std::array::from_fn(|i| 0.05 * i as f64 - 0.1);
+        let qd: [f64; NQ] = std::array::from_fn(|i| 0.3 - 0.07 * i as f64);
         let untracked = LawCommand { law: &law }.command(0.015, &q, &qd).1;
         law.plan.path = Some(Arc::new(path()));
         let tracked = LawCommand { law: &law }.command(0.015, &q, &qd).1;
@@ -477,7 +478,7 @@ mod tests {
         for j in 0..NJ {
             let i = coordinate_of_joint(j);
             let expected = if law.roles.mpc.contains(&j) {
-                100.0 * q_ref[i] + 10.0 * qd_ref[i]
+                100.0 * (q_ref[i] - q[i]) + 10.0 * (qd_ref[i] - qd[i])
             } else {
                 0.0
             };

@@ -717,11 +717,14 @@ impl<'a> PeriodController<'a> {
         let mut totals = (0usize, 0usize, 0.0f64, 0.0f64);
         let attempts = candidates.len();
         // With `first_step_seed_start`, a first step whose primary plan may be applied is also
-        // solved from the previous same-kind period's first plan; the lower objective wins.
+        // solved from the previous same-kind period's first plan; of the two feasible plans
+        // the lower objective wins (the comparison is not charged to the recovery budget).
         let compare_seed = first
             && config.mpc.first_step_seed_start
             && candidates.last().is_some_and(|c| c.1 == "previous period");
-        let mut provisional: Option<(Solved, &'static str, bool)> = None;
+        // The primary's solve while it waits for the comparison, with its final trust radius
+        // and penalty.
+        let mut provisional: Option<(Solved, Option<(f64, f64)>)> = None;
         for (attempt, (plan, origin)) in candidates.into_iter().enumerate() {
             let recovery = attempt > 0;
             let comparing = recovery && provisional.is_some();
@@ -759,8 +762,11 @@ impl<'a> PeriodController<'a> {
             totals.1 += s.qp_iterations;
             totals.2 += s.qp_time.as_secs_f64();
             totals.3 += s.eval_time.as_secs_f64();
-            if s.trust_radius.is_finite() && s.penalty.is_finite() && s.trust_radius > 0.0 {
-                self.solver_state = Some((s.trust_radius, s.penalty));
+            let final_region =
+                (s.trust_radius.is_finite() && s.penalty.is_finite() && s.trust_radius > 0.0)
+                    .then_some((s.trust_radius, s.penalty));
+            if final_region.is_some() && !comparing {
+                self.solver_state = final_region;
             }
             let warm_violation = solved
                 .result
@@ -775,29 +781,31 @@ impl<'a> PeriodController<'a> {
                 && solved.decoded.is_some();
             let applied = s.status.is_success() || usable;
             if comparing {
-                let (best, best_origin, best_recovery) = provisional
+                let (best, best_region) = provisional
                     .take()
                     .expect("a provisional plan is being compared");
-                let (winner, winner_origin, winner_recovery) =
-                    if applied && s.objective < best.result.stats.objective {
-                        (solved, origin, true)
-                    } else {
-                        (best, best_origin, best_recovery)
-                    };
-                return self.adopt(
-                    winner,
-                    true,
-                    winner_origin,
-                    winner_recovery,
-                    attempt == 0,
-                    t0,
-                    state,
-                    started,
-                    totals,
-                );
+                let feasible = |v: f64| v <= USABLE_VIOLATION;
+                let best_stats = &best.result.stats;
+                let seed_wins = applied
+                    && feasible(s.constraint_violation)
+                    && (!feasible(best_stats.constraint_violation)
+                        || s.objective < best_stats.objective);
+                let (winner, region, note) = if seed_wins {
+                    (
+                        solved,
+                        final_region,
+                        Some("lower objective from previous period".into()),
+                    )
+                } else {
+                    (best, best_region, None)
+                };
+                if region.is_some() {
+                    self.solver_state = region;
+                }
+                return self.adopt(winner, true, note, false, t0, state, started, totals);
             }
             if applied && compare_seed && attempt == 0 {
-                provisional = Some((solved, origin, recovery));
+                provisional = Some((solved, final_region));
                 continue;
             }
             let last = attempt + 1 == attempts || self.recovery_solves_left == 0;
@@ -810,11 +818,11 @@ impl<'a> PeriodController<'a> {
                 }
                 continue;
             }
+            let note = recovery.then(|| format!("recovery from {origin}"));
             return self.adopt(
                 solved,
                 applied,
-                origin,
-                recovery,
+                note,
                 attempt == 0,
                 t0,
                 state,
@@ -912,15 +920,14 @@ impl<'a> PeriodController<'a> {
         }
     }
 
-    /// Applies a solve's plan (when `applied`) or remembers it for the next step, and returns
-    /// the step's statistics.
+    /// Applies a solve's plan (when `applied`) or remembers it for the next step (a `primary`
+    /// solve's), and returns the step's statistics, `note` in parentheses after the status.
     #[allow(clippy::too_many_arguments)]
     fn adopt(
         &mut self,
         solved: Solved,
         applied: bool,
-        origin: &str,
-        recovery: bool,
+        note: Option<String>,
         primary: bool,
         t0: f64,
         state: &PlantState,
@@ -968,10 +975,9 @@ impl<'a> PeriodController<'a> {
         if self.diagnose {
             self.diagnostics = diagnostics;
         }
-        let status = if recovery {
-            format!("{} (recovery from {origin})", status_name(&s.status))
-        } else {
-            status_name(&s.status)
+        let status = match note {
+            Some(note) => format!("{} ({note})", status_name(&s.status)),
+            None => status_name(&s.status),
         };
         StepStats {
             t: t0,

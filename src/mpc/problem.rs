@@ -799,12 +799,6 @@ impl<'a> MpcProblem<'a> {
     /// terminal step length and heel height and their sensitivities to the decision vector
     /// (the singular values of the 2 × n matrix, scaled by the variables' scaling), and for any
     /// period the effort Σ τ² Δt (N²·m²·s) and the peak |τ| (N·m) of each MPC joint.
-    /// The prediction's node times and states at `z`, or `None` when it does not evaluate.
-    pub fn predicted_path(&mut self, z: &[f64]) -> Option<(Vec<f64>, Vec<State>)> {
-        self.predict(z, false).ok()?;
-        Some((self.rollout.times.clone(), self.rollout.states.clone()))
-    }
-
     pub fn diagnostics(&mut self, z: &[f64]) -> Result<PlanDiagnostics, EvaluationError> {
         self.predict(z, true)?;
         let last = self.rollout.nodes() - 1;
@@ -897,6 +891,8 @@ impl<'a> MpcProblem<'a> {
             x0: self.x0,
             segments,
         };
+        // A run that fails part-way has overwritten the rollout: no point's cache survives it.
+        self.last_z.clear();
         self.rollout
             .run(&input, derivatives)
             .map_err(|e| EvaluationError {
@@ -905,6 +901,12 @@ impl<'a> MpcProblem<'a> {
         self.last_z = z.to_vec();
         self.last_derivatives = derivatives;
         Ok(())
+    }
+
+    /// The prediction's node times and states at `z`, or `None` when it does not evaluate.
+    pub fn predicted_path(&mut self, z: &[f64]) -> Option<(Vec<f64>, Vec<State>)> {
+        self.predict(z, false).ok()?;
+        Some((self.rollout.times.clone(), self.rollout.states.clone()))
     }
 
     /// Contact-point positions and Jacobians at node k.
