@@ -489,14 +489,12 @@ pub fn stumble_test(
     if result.kind != PeriodKind::SingleSupport || fraction <= 0.0 {
         return;
     }
-    let heel = |side: Side| match side {
-        Side::Right => 0,
-        Side::Left => 2,
-    };
-    let q: crate::model::Vector = std::array::from_fn(|i| result.end_state[i]);
-    let positions = plant.contact_positions(&q);
+    let (right, left) = heels_at_end(plant, result);
     let swing = crate::mpc::law::other(result.lead);
-    let step = positions[heel(swing)][0] - positions[heel(result.lead)][0];
+    let step = match swing {
+        Side::Right => right[0] - left[0],
+        Side::Left => left[0] - right[0],
+    };
     if step < fraction * targets.step_length_m {
         result.end = PeriodEnd::Fell {
             time,
@@ -508,6 +506,14 @@ pub fn stumble_test(
             ),
         };
     }
+}
+
+/// Positions of the heels (right, left) at a period's end state (m): the stride metrics' and
+/// the stumble test's step lengths.
+pub fn heels_at_end(plant: &Plant, period: &PeriodResult) -> ([f64; 2], [f64; 2]) {
+    let q: crate::model::Vector = std::array::from_fn(|i| period.end_state[i]);
+    let p = plant.contact_positions(&q);
+    (p[0], p[2])
 }
 
 /// The nominal duration (s) of a period of `kind` in a cycle of `cycle_time_s`: double support

@@ -6,7 +6,7 @@
 //! strike), DS2, SS2 (ends at left heel strike). Step length is the lead heel's x minus the lag
 //! heel's x at the lead foot's heel strike.
 
-use crate::cycle::CycleResult;
+use crate::cycle::{CycleResult, heels_at_end};
 use crate::mpc::{PeriodEnd, PeriodKind, PeriodResult};
 use crate::plant::PlantSample;
 use crate::subject::normative::{AngleBands, Band};
@@ -96,14 +96,6 @@ pub struct StrideMetrics {
     pub double_support_pct: f64,
     /// Time of right TO, right HS, left TO, left HS (s).
     pub event_times_s: [f64; 4],
-}
-
-/// Positions of the heels (right, left) from a period's end state.
-fn heels_at_end(plant: &crate::plant::Plant, period: &PeriodResult) -> ([f64; 2], [f64; 2]) {
-    let mut q = [0.0; crate::model::NQ];
-    q.copy_from_slice(&period.end_state[..crate::model::NQ]);
-    let p = plant.contact_positions(&q);
-    (p[0], p[2])
 }
 
 /// The metrics of every complete stride of `result`.

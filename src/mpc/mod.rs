@@ -225,6 +225,10 @@ pub struct PeriodController<'a> {
 /// its optimality test has not passed (sub-optimal MPC, as in real-time iteration schemes).
 const USABLE_VIOLATION: f64 = 1e-3;
 
+/// The origin label of the recovery candidate seeded by the previous same-kind period's first
+/// plan (in step statuses, and the candidate `first_step_seed_start` compares).
+const PREVIOUS_PERIOD: &str = "previous period";
+
 fn sqp_settings(config: &MpcConfig, iterations: usize) -> SqpSettings {
     SqpSettings {
         max_iterations: iterations,
@@ -711,7 +715,7 @@ impl<'a> PeriodController<'a> {
                 let mut seeded = self.law.plan.clone();
                 seeded.coefficients.clone_from(coefficients);
                 seeded.end_time = (self.setup.start_time + duration).max(min_end);
-                candidates.push((seeded, "previous period"));
+                candidates.push((seeded, PREVIOUS_PERIOD));
             }
         }
         let mut totals = (0usize, 0usize, 0.0f64, 0.0f64);
@@ -721,7 +725,7 @@ impl<'a> PeriodController<'a> {
         // the lower objective wins (the comparison is not charged to the recovery budget).
         let compare_seed = first
             && config.mpc.first_step_seed_start
-            && candidates.last().is_some_and(|c| c.1 == "previous period");
+            && candidates.last().is_some_and(|c| c.1 == PREVIOUS_PERIOD);
         // The primary's solve while it waits for the comparison, with its final trust radius
         // and penalty.
         let mut provisional: Option<(Solved, Option<(f64, f64)>)> = None;
@@ -734,7 +738,7 @@ impl<'a> PeriodController<'a> {
                 }
                 self.recovery_solves_left -= 1;
             }
-            if comparing && origin != "previous period" {
+            if comparing && origin != PREVIOUS_PERIOD {
                 continue;
             }
             let mut settings = sqp_settings(
