@@ -78,6 +78,12 @@ fn subject2_walks_a_full_cycle() {
         Some(&heel_strike),
         "swing touchdowns {swing_touchdowns:?}, heel strike {heel_strike}"
     );
+    // The run's own verdict against the acceptance bounds agrees with the checks below.
+    assert!(
+        outcome.acceptance[0].within_bounds,
+        "{:?}",
+        outcome.acceptance[0].outside_bounds
+    );
     let m = &outcome.strides[0];
     let step = prepared.targets.step_length_m;
     // Measured 0.711 m (left) and 0.711 m (right, SS1) against 0.710 m.

@@ -236,6 +236,7 @@ fn summary_ok() -> serde_json::Value {
         "configuration": "default",
         "strides_requested": 1,
         "strides_completed": 1,
+        "strides_within_bounds": 1,
         "events": events,
         "periods": periods,
         "metrics": stride_json(),
@@ -326,6 +327,7 @@ fn complete_run_gets_plots_motion_and_report() {
     // The angle comparison and the solver table.
     assert!(html.contains("knee_flexion_r") && html.contains("<td>7.3</td>"));
     assert!(html.contains("<td>SS2</td>"));
+    assert!(html.contains("1 within the acceptance bounds"));
     // The six plots are embedded, nothing is fetched from elsewhere.
     assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 6);
     assert!(!html.contains("http://") && !html.contains("https://"));

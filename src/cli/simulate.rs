@@ -155,11 +155,20 @@ fn print_result(out: &std::path::Path, prepared: &run::Prepared, outcome: &run::
             "  stance L {:.1} % / R {:.1} %, double support {:.1} %, cadence {:.0} steps/min",
             m.stance_pct_left, m.stance_pct_right, m.double_support_pct, m.cadence_steps_per_min
         );
+        if let Some(a) = outcome.acceptance.first() {
+            println!("  {}", acceptance_text(a));
+        }
     }
     // Each later stride on one line: whether the walk stayed a walk is read here.
-    for (index, m) in outcome.strides.iter().enumerate().skip(1) {
+    for (index, (m, a)) in outcome
+        .strides
+        .iter()
+        .zip(&outcome.acceptance)
+        .enumerate()
+        .skip(1)
+    {
         println!(
-            "  stride {} from {:.3} s: cycle {:.3} s, steps L {:.3} / R {:.3} m, stance {:.1} / {:.1} %, double support {:.1} %",
+            "  stride {} from {:.3} s: cycle {:.3} s, steps L {:.3} / R {:.3} m, stance {:.1} / {:.1} %, double support {:.1} %; {}",
             index + 1,
             m.start_s,
             m.cycle_time_s,
@@ -167,7 +176,27 @@ fn print_result(out: &std::path::Path, prepared: &run::Prepared, outcome: &run::
             m.step_length_right_m,
             m.stance_pct_left,
             m.stance_pct_right,
-            m.double_support_pct
+            m.double_support_pct,
+            acceptance_text(a)
+        );
+    }
+    if outcome.strides.len() > 1 {
+        let measured = prepared.measured_values();
+        println!(
+            "  {} of {} strides within the acceptance bounds (against the '{}' record: cycle {}, step {})",
+            outcome
+                .acceptance
+                .iter()
+                .filter(|a| a.within_bounds)
+                .count(),
+            outcome.strides.len(),
+            prepared.measured_gait,
+            measured
+                .cycle_time_s
+                .map_or("not measured".into(), |c| format!("{c:.3} s")),
+            measured
+                .step_length_m
+                .map_or("not measured".into(), |l| format!("{l:.3} m")),
         );
     }
     let simulated = outcome.result.last.t - outcome.result.initial.t;
@@ -175,4 +204,13 @@ fn print_result(out: &std::path::Path, prepared: &run::Prepared, outcome: &run::
         "  {:.2} s simulated in {:.1} s wall time",
         simulated, outcome.wall_time_s
     );
+}
+
+/// `within the acceptance bounds` or the bounds missed.
+fn acceptance_text(acceptance: &gaitmpc::evaluation::acceptance::StrideAcceptance) -> String {
+    if acceptance.within_bounds {
+        "within the acceptance bounds".into()
+    } else {
+        format!("outside: {}", acceptance.outside_bounds.join("; "))
+    }
 }

@@ -6,6 +6,8 @@
 //! strike), DS2, SS2 (ends at left heel strike). Step length is the lead heel's x minus the lag
 //! heel's x at the lead foot's heel strike.
 
+pub mod acceptance;
+
 use crate::cycle::{CycleResult, heels_at_end};
 use crate::mpc::{PeriodEnd, PeriodKind, PeriodResult};
 use crate::plant::PlantSample;

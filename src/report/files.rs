@@ -29,6 +29,9 @@ pub(crate) struct Summary {
     pub strides_requested: Option<u64>,
     #[serde(default)]
     pub strides_completed: Option<u64>,
+    /// Complete strides that meet every acceptance bound (absent in older folders).
+    #[serde(default)]
+    pub strides_within_bounds: Option<u64>,
     #[serde(default)]
     pub periods: Vec<Period>,
     #[serde(default)]

@@ -112,13 +112,16 @@ pub(crate) fn page(p: &Page<'_>) -> String {
     let _ = writeln!(
         out,
         "<h1>{} — {}</h1>\n<p><span class=\"status {status_class}\">{}</span> \
-         configuration <b>{}</b>, strides completed {} of {}</p>",
+         configuration <b>{}</b>, strides completed {} of {}{}</p>",
         escape(&s.subject),
         escape(&s.condition),
         escape(&s.status),
         escape(s.configuration.as_deref().unwrap_or("—")),
         count(s.strides_completed),
         count(s.strides_requested),
+        s.strides_within_bounds
+            .map(|n| format!(", {n} within the acceptance bounds"))
+            .unwrap_or_default(),
     );
     if let Some(failure) = &s.failure {
         let _ = writeln!(

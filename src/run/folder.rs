@@ -142,6 +142,15 @@ struct Timing {
     plant_and_other_s: f64,
 }
 
+/// One stride of `strides[]`: its metrics and how they compare with the acceptance bounds.
+#[derive(Serialize)]
+struct SummaryStride<'a> {
+    #[serde(flatten)]
+    metrics: &'a crate::evaluation::StrideMetrics,
+    #[serde(flatten)]
+    acceptance: &'a crate::evaluation::acceptance::StrideAcceptance,
+}
+
 #[derive(Serialize)]
 struct Summary<'a> {
     status: &'static str,
@@ -151,10 +160,11 @@ struct Summary<'a> {
     configuration: &'a str,
     strides_requested: usize,
     strides_completed: usize,
+    strides_within_bounds: usize,
     events: Vec<SummaryEvent<'a>>,
     periods: Vec<SummaryPeriod>,
     metrics: Option<&'a crate::evaluation::StrideMetrics>,
-    strides: &'a [crate::evaluation::StrideMetrics],
+    strides: Vec<SummaryStride<'a>>,
     targets: Targets,
     measured: Measured,
     angle_comparison_source: &'static str,
@@ -244,10 +254,23 @@ fn summary_json(prepared: &Prepared, outcome: &Outcome) -> String {
         configuration: &inputs.config.configuration,
         strides_requested: inputs.strides,
         strides_completed: outcome.strides.len(),
+        strides_within_bounds: outcome
+            .acceptance
+            .iter()
+            .filter(|a| a.within_bounds)
+            .count(),
         events,
         periods,
         metrics: outcome.strides.first(),
-        strides: &outcome.strides,
+        strides: outcome
+            .strides
+            .iter()
+            .zip(&outcome.acceptance)
+            .map(|(metrics, acceptance)| SummaryStride {
+                metrics,
+                acceptance,
+            })
+            .collect(),
         targets: Targets {
             source: prepared.step_source,
             step_length_m: prepared.targets.step_length_m,

@@ -11,6 +11,7 @@ pub mod folder;
 use crate::actuation::Actuation;
 use crate::contact::GroundContact;
 use crate::cycle::{self, CycleResult, CycleSettings, GaitTargets};
+use crate::evaluation::acceptance::{MeasuredGait, StrideAcceptance};
 use crate::evaluation::{self, CurveComparison, GaitEvent, JointAngleCycles, StrideMetrics};
 use crate::mpc::{MpcConfig, PeriodEnd};
 use crate::plant::{Plant, PlantSettings, PlantState};
@@ -69,6 +70,18 @@ pub struct Prepared {
     pub measured_gait: String,
     /// Where the step length and speed targets came from.
     pub step_source: TargetSource,
+}
+
+impl Prepared {
+    /// The measured cycle time and step length of `measured_gait`, which the acceptance bounds
+    /// compare every stride with.
+    pub fn measured_values(&self) -> MeasuredGait {
+        let subject = &self.inputs.subject;
+        MeasuredGait {
+            cycle_time_s: subject.cycle_time_s(&self.measured_gait),
+            step_length_m: subject.step_length_m(&self.measured_gait),
+        }
+    }
 }
 
 /// Where the step-length and speed targets came from.
@@ -215,6 +228,8 @@ pub struct Outcome {
     pub events: Vec<GaitEvent>,
     /// Metrics of each complete stride.
     pub strides: Vec<StrideMetrics>,
+    /// Each complete stride against the acceptance bounds (same order as `strides`).
+    pub acceptance: Vec<StrideAcceptance>,
     /// Clinical joint angles over the first cycle.
     pub cycles: Option<JointAngleCycles>,
     /// Comparison of the angle curves with the normative bands (Winter 2009).
@@ -292,6 +307,11 @@ pub fn evaluate(prepared: &Prepared, result: CycleResult, wall_time_s: f64) -> O
     };
     let events = evaluation::events(&result.periods);
     let strides = evaluation::stride_metrics(&prepared.plant, &result);
+    let measured = prepared.measured_values();
+    let acceptance = strides
+        .iter()
+        .map(|m| evaluation::acceptance::assess(m, measured))
+        .collect();
     let cycles = evaluation::joint_angle_cycles(&result.samples, &strides, &prepared.clinical);
     let comparisons = cycles
         .as_ref()
@@ -303,6 +323,7 @@ pub fn evaluate(prepared: &Prepared, result: CycleResult, wall_time_s: f64) -> O
         failure,
         events,
         strides,
+        acceptance,
         cycles,
         comparisons,
         wall_time_s,
