@@ -59,6 +59,19 @@ fn double_support_derivatives_at_the_default_first_plan() {
     assert!(error < 1e-6, "{error:e}: {at}");
 }
 
+/// Double support from left heel strike with the foot-flat row soft (`soft_foot_flat`): the
+/// lead toe's height at the predicted foot-flat switch enters the objective squared, so its
+/// gradient carries the switch time's column.
+#[test]
+fn double_support_derivatives_with_the_soft_foot_flat() {
+    let mut config = MpcConfig::default_preset();
+    config.constraints.soft_foot_flat = true;
+    let prepared = prepared(config);
+    let (error, at) = worst_error(&prepared, 0, &prepared.initial);
+    eprintln!("double support, soft foot flat: worst relative error {error:.2e} ({at})");
+    assert!(error < 1e-6, "{error:e}: {at}");
+}
+
 /// Worst error of the single support from the first Table 4.1 toe-off pose, with the
 /// heel-off switch predicted and `adjust` applied to the default configuration.
 fn single_support_error(adjust: impl FnOnce(&mut MpcConfig)) -> (f64, String) {

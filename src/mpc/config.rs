@@ -353,6 +353,13 @@ pub struct ConstraintSettings {
     /// walk more of five strides with it, the normal ones fewer).
     #[serde(default)]
     pub soft_stance_heel: bool,
+    /// The toe of a foot on its heel (after a heel strike) reaches the ground at the
+    /// predicted foot-flat switch by a soft row (1 cm above the ground costing as much as a
+    /// joint 1 rad out of range) instead of a hard one. A toe that cannot come down in time
+    /// left whole periods without a usable plan (Subject 4 AFO's third double support: 0 of 7
+    /// steps applied, the toe 4 cm up at the switch; docs/mpc.md). Default false.
+    #[serde(default)]
+    pub soft_foot_flat: bool,
     /// Single support: the largest knee flexion of the swing leg (clinical degrees), a soft
     /// row like the normal ranges; 0 = the joint's normal range only. Normal gait peaks at
     /// about 60–65° in initial/mid swing (Perry & Burnfield 2010, ch. 4; Winter 1991); without
@@ -498,6 +505,7 @@ impl MpcConfig {
                 step_length_equality: false,
                 min_step_fraction: 0.0,
                 soft_stance_heel: false,
+                soft_foot_flat: false,
                 swing_knee_flexion_max_deg: 0.0,
                 swing_ankle_range_deg: any_ankle_angle(),
                 heel_strike_speed_mps: 1.0,

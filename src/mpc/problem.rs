@@ -230,6 +230,11 @@ enum RowSpec {
         joint: usize,
         sign: f64,
     },
+    /// `(y_point(t_node) − ground)/STANCE_HEEL_SCALE_M = 0`, soft: the toe of a foot on its
+    /// heel reaches the ground at the foot-flat switch (`constraints.soft_foot_flat`; the
+    /// hard form is `HeightAt`). A toe that cannot come down by then, behind a body that does
+    /// not rotate forward, leaves the hard row unsatisfiable and no plan of the step usable.
+    LandingHeight { node: usize, point: usize },
     /// `ẏ_point(t_node) = 0` (soft foot flat).
     VelocityAt { node: usize, point: usize },
     /// `sign·v_axis(point, t_node) − bound ≤ 0` (a soft heel strike).
@@ -263,6 +268,7 @@ impl RowSpec {
             self,
             RowSpec::JointAbove { .. }
                 | RowSpec::StanceHeelAbove { .. }
+                | RowSpec::LandingHeight { .. }
                 | RowSpec::VelocityBound { .. }
                 | RowSpec::Unloading { .. }
                 | RowSpec::VelocityAt { .. }
@@ -631,9 +637,11 @@ impl<'a> MpcProblem<'a> {
                 }
                 // The toe reaches the ground at rest.
                 Switch::ToeDown(point) => {
-                    eq.push(RowSpec::HeightAt {
-                        node: first + n,
-                        point,
+                    let node = first + n;
+                    eq.push(if c.soft_foot_flat {
+                        RowSpec::LandingHeight { node, point }
+                    } else {
+                        RowSpec::HeightAt { node, point }
                     });
                     eq.push(RowSpec::VelocityAt {
                         node: first + n,
@@ -1432,6 +1440,22 @@ impl<'a> MpcProblem<'a> {
                     }
                 }
                 Row { value, gradient: g }
+            }
+            RowSpec::LandingHeight { node, point } => {
+                let mut row = self.raw_row(
+                    &RowSpec::HeightAt {
+                        node: *node,
+                        point: *point,
+                    },
+                    end_time,
+                    derivatives,
+                    cache,
+                );
+                row.value /= STANCE_HEEL_SCALE_M;
+                row.gradient
+                    .iter_mut()
+                    .for_each(|g| *g /= STANCE_HEEL_SCALE_M);
+                row
             }
             RowSpec::StanceHeelAbove { node, point } => {
                 let mut row = self.raw_row(
