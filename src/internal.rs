@@ -28,7 +28,7 @@
 use crate::actuation::{Actuation, JointVector, NJ, coordinate_of_joint};
 use crate::model::{NQ, Vector, eom};
 use eom::{MAX_CONSTRAINTS as MC, Topology};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{Const, DMatrix, DVector, DimMin, SMatrix, SVector};
 
 /// Length of the state x = (q, q̇).
 pub const NX: usize = 2 * NQ;
@@ -443,10 +443,27 @@ impl InternalModel {
     /// with a = q̇⁺ − q̇; the second derivatives come from the generated
     /// `contact_point_derivatives` and `inverse_dynamics_derivatives`.
     pub fn transition_with_sensitivity(&self, x: &mut State, dx: Option<(&mut [f64], usize)>) {
-        let nc = self.constraint_count();
-        if nc == 0 {
-            return;
+        // The KKT systems are (NQ + nc)-square with nc ≤ MC: stack matrices of each size, so
+        // the map allocates nothing (it runs after every RK4 step of every prediction).
+        match self.constraint_count() {
+            0 => {}
+            1 => self.transition_sized::<{ NQ + 1 }>(x, dx),
+            2 => self.transition_sized::<{ NQ + 2 }>(x, dx),
+            3 => self.transition_sized::<{ NQ + 3 }>(x, dx),
+            4 => self.transition_sized::<{ NQ + 4 }>(x, dx),
+            5 => self.transition_sized::<{ NQ + 5 }>(x, dx),
+            6 => self.transition_sized::<{ NQ + 6 }>(x, dx),
+            nc => unreachable!("{nc} constraints, at most {MC}"),
         }
+    }
+
+    /// [`transition_with_sensitivity`](Self::transition_with_sensitivity) with `N` = NQ + nc.
+    fn transition_sized<const N: usize>(&self, x: &mut State, dx: Option<(&mut [f64], usize)>)
+    where
+        Const<N>: DimMin<Const<N>, Output = Const<N>>,
+    {
+        let nc = N - NQ;
+        debug_assert_eq!(nc, self.constraint_count());
         let components = self.topology.components();
         let expand = |values: &[f64]| -> [f64; 8] {
             let mut force = [0.0; 8];
@@ -457,11 +474,10 @@ impl InternalModel {
         };
         let q0: Vector = std::array::from_fn(|i| x[i]);
         let qd0: Vector = std::array::from_fn(|i| x[NQ + i]);
-        let n = NQ + nc;
         // --- positions: Newton on the closest-point conditions.
         let mut q = q0;
-        let mut mu = vec![0.0; nc];
-        let mut kkt = DMatrix::<f64>::zeros(n, n);
+        let mut mu = [0.0; MC];
+        let mut kkt = SMatrix::<f64, N, N>::zeros();
         let mut factor = None;
         for _ in 0..12 {
             let (phi, jac, _) = self.constraints(&q, &[0.0; NQ]);
@@ -471,11 +487,11 @@ impl InternalModel {
                 &self.model,
                 &trig,
                 &[0.0; NQ],
-                &expand(&mu),
+                &expand(&mu[..nc]),
                 &mut dvel,
                 &mut djtf,
             );
-            let mut rhs = DVector::<f64>::zeros(n);
+            let mut rhs = SVector::<f64, N>::zeros();
             for i in 0..NQ {
                 rhs[i] = -(q[i] - q0[i] + (0..nc).map(|r| jac[r][i] * mu[r]).sum::<f64>());
             }
@@ -494,7 +510,7 @@ impl InternalModel {
                 }
             }
             let residual = rhs.amax();
-            let lu = kkt.clone().lu();
+            let lu = kkt.lu();
             if residual < 1e-13 {
                 factor = Some(lu);
                 break;
@@ -514,8 +530,8 @@ impl InternalModel {
         let (_, jac, _) = self.constraints(&q, &qd0);
         let mut mass = [[0.0; NQ]; NQ];
         eom::mass_matrix(&self.model, &trig, &mut mass);
-        let mut impact = DMatrix::<f64>::zeros(n, n);
-        let mut rhs = DVector::<f64>::zeros(n);
+        let mut impact = SMatrix::<f64, N, N>::zeros();
+        let mut rhs = SVector::<f64, N>::zeros();
         for i in 0..NQ {
             for k in 0..NQ {
                 impact[(i, k)] = mass[i][k];
@@ -531,22 +547,14 @@ impl InternalModel {
             return;
         };
         let qd: Vector = std::array::from_fn(|i| solution[i]);
-        let big_lambda: Vec<f64> = (0..nc).map(|r| solution[NQ + r]).collect();
+        let big_lambda: [f64; MC] =
+            std::array::from_fn(|r| if r < nc { solution[NQ + r] } else { 0.0 });
         x[..NQ].copy_from_slice(&q);
         x[NQ..].copy_from_slice(&qd);
         let Some((dx, nz)) = dx else { return };
         let Some(position_lu) = factor else { return };
-        // --- sensitivities.
-        let mut b = DMatrix::<f64>::zeros(n, nz);
-        for i in 0..NQ {
-            for c in 0..nz {
-                b[(i, c)] = dx[i * nz + c];
-            }
-        }
-        let Some(dpos) = position_lu.solve(&b) else {
-            return;
-        };
-        let dq_new = dpos.rows(0, NQ).into_owned();
+        // --- sensitivities, one column of dx at a time (each column's systems involve only
+        // that column).
         // ∂(M a)/∂q = ∂τ/∂q(a) − ∂τ/∂q(0) at zero velocity (the bias part cancels).
         let a: Vector = std::array::from_fn(|i| qd[i] - qd0[i]);
         let (mut with_a, mut without_a, mut unused) =
@@ -572,32 +580,38 @@ impl InternalModel {
             &self.model,
             &trig,
             &qd,
-            &expand(&big_lambda),
+            &expand(&big_lambda[..nc]),
             &mut dvel_new,
             &mut djtf_lambda,
         );
-        let mut b = DMatrix::<f64>::zeros(n, nz);
         for c in 0..nz {
+            let mut position_rhs = SVector::<f64, N>::zeros();
+            for i in 0..NQ {
+                position_rhs[i] = dx[i * nz + c];
+            }
+            let Some(dpos) = position_lu.solve(&position_rhs) else {
+                return;
+            };
+            let dq_new: Vector = std::array::from_fn(|k| dpos[k]);
+            let mut velocity_rhs = SVector::<f64, N>::zeros();
             for i in 0..NQ {
                 let mut value: f64 = (0..NQ).map(|k| mass[i][k] * dx[(NQ + k) * nz + c]).sum();
                 for k in 0..NQ {
-                    value -= (with_a[i][k] - without_a[i][k] + djtf_lambda[i][k]) * dq_new[(k, c)];
+                    value -= (with_a[i][k] - without_a[i][k] + djtf_lambda[i][k]) * dq_new[k];
                 }
-                b[(i, c)] = value;
+                velocity_rhs[i] = value;
             }
             for (r, &(point, axis)) in components.iter().enumerate() {
-                b[(NQ + r, c)] = -(0..NQ)
-                    .map(|k| dvel_new[2 * point + axis][k] * dq_new[(k, c)])
+                velocity_rhs[NQ + r] = -(0..NQ)
+                    .map(|k| dvel_new[2 * point + axis][k] * dq_new[k])
                     .sum::<f64>();
             }
-        }
-        let Some(dvel) = impact_lu.solve(&b) else {
-            return;
-        };
-        for i in 0..NQ {
-            for c in 0..nz {
-                dx[i * nz + c] = dq_new[(i, c)];
-                dx[(NQ + i) * nz + c] = dvel[(i, c)];
+            let Some(dvel) = impact_lu.solve(&velocity_rhs) else {
+                return;
+            };
+            for i in 0..NQ {
+                dx[i * nz + c] = dq_new[i];
+                dx[(NQ + i) * nz + c] = dvel[i];
             }
         }
     }

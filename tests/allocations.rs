@@ -1,0 +1,103 @@
+//! The hot paths allocate nothing: the generated dynamics and their derivatives, the internal
+//! model's constrained dynamics with sensitivities, and the closest-point map after every RK4
+//! step of a prediction, counted by a global allocator on this test's thread.
+
+mod common;
+
+use gaitmpc::actuation::JointVector;
+use gaitmpc::internal::{Evaluation, InternalModel, NX, join};
+use gaitmpc::model::{NQ, eom, eom::Topology};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+/// The system allocator, counting this thread's allocations.
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by `f` on this thread.
+fn allocations(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.with(Cell::get);
+    f();
+    ALLOCATIONS.with(Cell::get) - before
+}
+
+#[test]
+fn generated_dynamics_allocate_nothing() {
+    let (model, _, _) = common::subject2();
+    let mut rng = common::Rng::new(5);
+    let q: [f64; NQ] = rng.array(-0.5, 0.5);
+    let qd: [f64; NQ] = rng.array(-1.0, 1.0);
+    let a: [f64; NQ] = rng.array(-3.0, 3.0);
+    let force: [f64; 8] = rng.array(-200.0, 200.0);
+    let count = allocations(|| {
+        let trig = eom::Trig::new(&q);
+        let mut mass = [[0.0; NQ]; NQ];
+        eom::mass_matrix(&model, &trig, &mut mass);
+        let mut tau = [0.0; NQ];
+        eom::inverse_dynamics(&model, &trig, &qd, &a, &mut tau);
+        let (mut dq, mut dqd) = ([[0.0; NQ]; NQ], [[0.0; NQ]; NQ]);
+        eom::inverse_dynamics_derivatives(&model, &trig, &qd, &a, &mut dq, &mut dqd);
+        let (mut dvel, mut djtf) = ([[0.0; NQ]; 8], [[0.0; NQ]; NQ]);
+        eom::contact_point_derivatives(&model, &trig, &qd, &force, &mut dvel, &mut djtf);
+        std::hint::black_box((mass, tau, dq, dqd, dvel, djtf));
+    });
+    assert_eq!(count, 0, "the generated dynamics allocated {count} times");
+}
+
+/// Every contact topology size (2 to 6 constraints): dynamics with derivatives, and the
+/// closest-point map with sensitivities from a state off the manifold.
+#[test]
+fn internal_model_steps_allocate_nothing() {
+    let (model, actuation, _) = common::subject2();
+    let base = common::standing_pose(&model);
+    let mut rng = common::Rng::new(9);
+    for topology in [
+        Topology::SingleSupportLeftHeel,
+        Topology::SingleSupportLeft,
+        Topology::DoubleSupportLeftLeads,
+        Topology::Standing,
+    ] {
+        let internal = InternalModel::new(model.clone(), actuation.clone(), topology, &base);
+        let mut q = base;
+        for angle in q.iter_mut().skip(2) {
+            *angle += rng.uniform(-0.05, 0.05);
+        }
+        let qd: [f64; NQ] = rng.array(-0.5, 0.5);
+        let mut x = join(&q, &qd);
+        let tau: JointVector = rng.array(-50.0, 50.0);
+        let columns = 12;
+        let mut sensitivity: Vec<f64> = (0..NX * columns).map(|_| rng.uniform(-1.0, 1.0)).collect();
+        let mut evaluation = Evaluation::default();
+        let count = allocations(|| {
+            assert!(internal.evaluate(&x, &tau, true, &mut evaluation));
+            internal.transition_with_sensitivity(&mut x, Some((&mut sensitivity, columns)));
+        });
+        assert_eq!(
+            count,
+            0,
+            "{topology:?} ({} constraints) allocated {count} times",
+            internal.constraint_count()
+        );
+        assert!(x.iter().chain(&sensitivity).all(|v| v.is_finite()));
+    }
+}
