@@ -18,6 +18,9 @@ pub enum StudyArg {
     Costs,
     /// Torque bases: Laguerre (the thesis's and variants) against cubic B-splines.
     Laguerre,
+    /// Five strides of the six acceptance cases under four nearly equal inputs (about
+    /// 25 minutes on two cores).
+    Strides,
 }
 
 /// Arguments of `gait study`.
@@ -49,6 +52,7 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
         StudyArg::Actuation => StudyKind::Actuation,
         StudyArg::Costs => StudyKind::Costs,
         StudyArg::Laguerre => StudyKind::Laguerre,
+        StudyArg::Strides => StudyKind::Strides,
     };
     let base = match &args.config {
         Some(path) => MpcConfig::load(&path.to_string_lossy())?,

@@ -42,6 +42,8 @@ pub enum StudyKind {
     Costs,
     /// Torque bases (Laguerre vs B-spline).
     Laguerre,
+    /// Five-stride walks of the six acceptance cases under four nearly equal inputs.
+    Strides,
 }
 
 impl StudyKind {
@@ -52,6 +54,7 @@ impl StudyKind {
             StudyKind::Actuation => "actuation",
             StudyKind::Costs => "costs",
             StudyKind::Laguerre => "laguerre",
+            StudyKind::Strides => "strides",
         }
     }
 }
@@ -130,6 +133,10 @@ pub struct CaseOutcome {
     pub sqp_iterations: usize,
     /// Solves not applied.
     pub failures: usize,
+    /// Complete strides (whole cycles before a fall, a stumble or a missing event).
+    pub strides_completed: usize,
+    /// Complete strides within every acceptance bound (`evaluation::acceptance`).
+    pub strides_within_bounds: usize,
     /// The open-loop solve's statistics and plan diagnostics.
     pub open_loop: Option<(StepStats, Option<PlanDiagnostics>)>,
     /// Joint angles (deg, model convention) of the first period at 101 evenly spaced times,
@@ -175,6 +182,16 @@ pub const TABLE_4_1: [[f64; 2]; 20] = [
 
 /// Step length and pelvis speed of Table 4.1 (m, m/s).
 pub const TABLE_4_1_STEP_SPEED: (f64, f64) = (0.7345, 1.3854);
+
+/// The strides study's inputs: offsets (m/s) added to each case's resolved double-support
+/// upward-velocity target (`[targets] upward_velocity_mps`, from normal gait). With its
+/// weight (1e3) a 1e-6 m/s offset changes the objective by about 1e-9 of its size, far
+/// below anything a user could mean: the spread of the results over these inputs is the
+/// closed loop's own sensitivity, the uncertainty of any one run's stride count.
+pub const STRIDE_STUDY_OFFSETS_MPS: [f64; 4] = [0.0, 1e-6, -1e-6, 2e-6];
+
+/// Strides each case of the strides study walks.
+pub const STRIDE_STUDY_STRIDES: usize = 5;
 
 fn single_support_only() -> CycleSettings {
     CycleSettings::period(1, 0.002)
@@ -384,6 +401,46 @@ pub fn cases(kind: StudyKind, base: &MpcConfig) -> Result<Vec<Case>, InputError>
                 }
             }
         }
+        StudyKind::Strides => {
+            for (input, offset) in STRIDE_STUDY_OFFSETS_MPS.iter().enumerate() {
+                for subject in ["subject1", "subject2", "subject4"] {
+                    for condition in ["normal", "afo-right"] {
+                        // The resolved target first, then the case exactly as `gait simulate
+                        // --config` with the offset target would run it.
+                        let resolved = load(subject, condition, base.clone())?
+                            .targets
+                            .upward_velocity_mps;
+                        let mut config = base.clone();
+                        config.targets.upward_velocity_mps = resolved + offset;
+                        let label = config.configuration.clone();
+                        let prepared = load(subject, condition, config)?;
+                        let initial = prepared.initial.clone();
+                        let record_interval_s = prepared.inputs.record_interval_s;
+                        out.push(Case {
+                            name: format!("{subject}_{condition}_input{input}"),
+                            config: label,
+                            parameters: vec![
+                                ("subject".into(), subject.into()),
+                                ("condition".into(), condition.into()),
+                                ("input".into(), input.to_string()),
+                                ("upward_velocity_offset_mps".into(), offset.to_string()),
+                                (
+                                    "upward_velocity_target_mps".into(),
+                                    (resolved + offset).to_string(),
+                                ),
+                            ],
+                            prepared,
+                            initial,
+                            settings: CycleSettings::strides(
+                                STRIDE_STUDY_STRIDES,
+                                record_interval_s,
+                            ),
+                            open_loop: false,
+                        });
+                    }
+                }
+            }
+        }
         StudyKind::Laguerre => {
             let reference = load("subject2", "normal", base.clone())?;
             let Some(initial) = after_double_support(&reference) else {
@@ -583,6 +640,12 @@ pub fn run_case(case: &Case) -> CaseOutcome {
             .map(|s| s.sqp_iterations)
             .sum(),
         failures: outcome.result.periods.iter().map(|p| p.failures()).sum(),
+        strides_completed: outcome.strides.len(),
+        strides_within_bounds: outcome
+            .acceptance
+            .iter()
+            .filter(|a| a.within_bounds)
+            .count(),
         open_loop: diagnostics,
         first_period_angles,
         wall_time_s,
@@ -644,7 +707,7 @@ pub fn table_csv(outcomes: &[CaseOutcome]) -> String {
     for name in &parameter_names {
         let _ = write!(out, ",{name}");
     }
-    out.push_str(",status,outcome,events,ss_heel_strike,ss_step_length_m,ss_step_error_pct,ss_early_contact,ss_early_contact_after_s,ss_success,end_pelvis_vx_mps,end_pelvis_vy_mps,mpc_steps,sqp_iterations,unapplied_solves");
+    out.push_str(",status,outcome,events,ss_heel_strike,ss_step_length_m,ss_step_error_pct,ss_early_contact,ss_early_contact_after_s,ss_success,end_pelvis_vx_mps,end_pelvis_vy_mps,mpc_steps,sqp_iterations,unapplied_solves,strides_completed,strides_within_bounds");
     out.push_str(",target_cycle_time_s,target_step_length_m,cycle_time_s,step_length_left_m,step_length_right_m,stance_pct_left,stance_pct_right,double_support_pct");
     out.push_str(",open_loop_status,open_loop_iterations,open_loop_step_length_m,open_loop_heel_height_m,sensitivity_sv_max,sensitivity_sv_min,open_loop_effort,open_loop_peak_torque_nm\n");
     for o in outcomes {
@@ -677,12 +740,14 @@ pub fn table_csv(outcomes: &[CaseOutcome]) -> String {
         }
         let _ = write!(
             out,
-            ",{},{},{},{},{}",
+            ",{},{},{},{},{},{},{}",
             o.end_pelvis_velocity_mps[0],
             o.end_pelvis_velocity_mps[1],
             o.mpc_steps,
             o.sqp_iterations,
-            o.failures
+            o.failures,
+            o.strides_completed,
+            o.strides_within_bounds
         );
         let _ = write!(out, ",{},{}", o.targets.0, o.targets.1);
         match &o.metrics {
@@ -977,6 +1042,10 @@ fn summary_markdown(
             "Double support with the Sun target (pelvis forward velocity at toe-off), the thesis's (forward and upward velocity), work on the COM and dynamic effort, under both toe-off rules, for Subjects 1, 2 and 4; then full cycles with each target (thesis 4.2, Figs. 4.8–4.10).",
             "The thesis compared the targets over double support only; its cycle had no real toe-off or heel strike.",
         ),
+        StudyKind::Strides => (
+            "Five strides of Subjects 1, 2 and 4, normal and with the right rigid AFO (issue 6's cases), each under four inputs: the configuration as given, and its double-support upward-velocity target moved by +1e-6, -1e-6 and +2e-6 m/s (about 1e-9 of the objective). A stride counts when all four periods end by their events with no fall and no stumble (a step under `mpc.stumble_step_fraction` of the target); it is within the bounds when it also meets every single-cycle acceptance bound.",
+            "The thesis never completed one cycle.",
+        ),
         StudyKind::Laguerre => (
             "Single support of Subject 2 with each torque basis: the thesis's Laguerre network (M = 6, a = 0.8), Laguerre variants and cubic B-splines; one open-loop solve with the sensitivity of the terminal step length and heel height to the decision vector, then the closed loop.",
             "The thesis used Laguerre M = 6, a = 0.8 added to base polynomials and never reached heel strike.",
@@ -1152,6 +1221,9 @@ fn summary_text(
             );
         }
     }
+    if kind == StudyKind::Strides {
+        out.push_str(&strides_text(outcomes));
+    }
     if kind == StudyKind::Costs || kind == StudyKind::Actuation {
         let _ = writeln!(
             out,
@@ -1162,4 +1234,89 @@ fn summary_text(
         }
     }
     out
+}
+
+/// The strides study's totals: per input, the strides completed (within the bounds) of
+/// every case and their sum; then the mean over the inputs.
+fn strides_text(outcomes: &[CaseOutcome]) -> String {
+    let mut out = String::new();
+    let parameter = |o: &CaseOutcome, name: &str| {
+        o.parameters
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, v)| v.clone())
+            .unwrap_or_default()
+    };
+    let mut inputs: Vec<String> = outcomes.iter().map(|o| parameter(o, "input")).collect();
+    inputs.dedup();
+    let _ = writeln!(
+        out,
+        "strides completed of {STRIDE_STUDY_STRIDES} per case (within the acceptance bounds):"
+    );
+    let mut totals = Vec::new();
+    for input in &inputs {
+        let cases: Vec<&CaseOutcome> = outcomes
+            .iter()
+            .filter(|o| parameter(o, "input") == *input)
+            .collect();
+        let completed: usize = cases.iter().map(|o| o.strides_completed).sum();
+        let within: usize = cases.iter().map(|o| o.strides_within_bounds).sum();
+        totals.push(completed);
+        let offset = cases
+            .first()
+            .map(|o| parameter(o, "upward_velocity_offset_mps"))
+            .unwrap_or_default();
+        let per_case: Vec<String> = cases
+            .iter()
+            .map(|o| {
+                format!(
+                    "{} {} ({})",
+                    o.name.trim_end_matches(&format!("_input{input}")),
+                    o.strides_completed,
+                    o.strides_within_bounds
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            out,
+            "  input {input} (offset {offset} m/s): {completed} of {} ({within}); {}",
+            STRIDE_STUDY_STRIDES * cases.len(),
+            per_case.join(", ")
+        );
+    }
+    if !totals.is_empty() {
+        let mean = totals.iter().sum::<usize>() as f64 / totals.len() as f64;
+        let _ = writeln!(out, "mean over the inputs: {mean:.2} strides");
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The strides study: the six cases under each input, whole strides with the stumble
+    /// test on, the first input the configuration as given and the others its resolved
+    /// upward-velocity target moved by the offsets.
+    #[test]
+    fn the_strides_study_offsets_the_resolved_target() {
+        let cases = cases(StudyKind::Strides, &MpcConfig::default_preset()).expect("inputs");
+        assert_eq!(cases.len(), 6 * STRIDE_STUDY_OFFSETS_MPS.len());
+        for (k, offset) in STRIDE_STUDY_OFFSETS_MPS.iter().enumerate() {
+            let nominal = &cases[k * 6..(k + 1) * 6];
+            for (case, reference) in nominal.iter().zip(&cases[..6]) {
+                let moved = case.prepared.targets.upward_velocity_mps
+                    - reference.prepared.targets.upward_velocity_mps;
+                assert!((moved - offset).abs() < 1e-12, "{}: {moved}", case.name);
+                assert_eq!(case.settings.strides, STRIDE_STUDY_STRIDES);
+                assert!(case.settings.periods.is_none(), "whole strides");
+            }
+        }
+        let given = load("subject2", "normal", MpcConfig::default_preset()).expect("inputs");
+        assert_eq!(
+            cases[2].prepared.targets.upward_velocity_mps, given.targets.upward_velocity_mps,
+            "{}",
+            cases[2].name
+        );
+    }
 }
