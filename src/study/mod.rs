@@ -137,6 +137,8 @@ pub struct CaseOutcome {
     pub strides_completed: usize,
     /// Complete strides within every acceptance bound (`evaluation::acceptance`).
     pub strides_within_bounds: usize,
+    /// Each complete stride: within every acceptance bound or not.
+    pub stride_within_bounds: Vec<bool>,
     /// The open-loop solve's statistics and plan diagnostics.
     pub open_loop: Option<(StepStats, Option<PlanDiagnostics>)>,
     /// Joint angles (deg, model convention) of the first period at 101 evenly spaced times,
@@ -646,6 +648,7 @@ pub fn run_case(case: &Case) -> CaseOutcome {
             .iter()
             .filter(|a| a.within_bounds)
             .count(),
+        stride_within_bounds: outcome.acceptance.iter().map(|a| a.within_bounds).collect(),
         open_loop: diagnostics,
         first_period_angles,
         wall_time_s,
@@ -707,7 +710,7 @@ pub fn table_csv(outcomes: &[CaseOutcome]) -> String {
     for name in &parameter_names {
         let _ = write!(out, ",{name}");
     }
-    out.push_str(",status,outcome,events,ss_heel_strike,ss_step_length_m,ss_step_error_pct,ss_early_contact,ss_early_contact_after_s,ss_success,end_pelvis_vx_mps,end_pelvis_vy_mps,mpc_steps,sqp_iterations,unapplied_solves,strides_completed,strides_within_bounds");
+    out.push_str(",status,outcome,events,ss_heel_strike,ss_step_length_m,ss_step_error_pct,ss_early_contact,ss_early_contact_after_s,ss_success,end_pelvis_vx_mps,end_pelvis_vy_mps,mpc_steps,sqp_iterations,unapplied_solves,strides_completed,strides_within_bounds,stride_within_bounds");
     out.push_str(",target_cycle_time_s,target_step_length_m,cycle_time_s,step_length_left_m,step_length_right_m,stance_pct_left,stance_pct_right,double_support_pct");
     out.push_str(",open_loop_status,open_loop_iterations,open_loop_step_length_m,open_loop_heel_height_m,sensitivity_sv_max,sensitivity_sv_min,open_loop_effort,open_loop_peak_torque_nm\n");
     for o in outcomes {
@@ -740,14 +743,15 @@ pub fn table_csv(outcomes: &[CaseOutcome]) -> String {
         }
         let _ = write!(
             out,
-            ",{},{},{},{},{},{},{}",
+            ",{},{},{},{},{},{},{},{}",
             o.end_pelvis_velocity_mps[0],
             o.end_pelvis_velocity_mps[1],
             o.mpc_steps,
             o.sqp_iterations,
             o.failures,
             o.strides_completed,
-            o.strides_within_bounds
+            o.strides_within_bounds,
+            bounds_pattern(&o.stride_within_bounds)
         );
         let _ = write!(out, ",{},{}", o.targets.0, o.targets.1);
         match &o.metrics {
@@ -1236,6 +1240,14 @@ fn summary_text(
     out
 }
 
+/// One letter per complete stride: `y` within every acceptance bound, `n` not (`-` for none).
+fn bounds_pattern(within: &[bool]) -> String {
+    if within.is_empty() {
+        return "-".into();
+    }
+    within.iter().map(|&w| if w { 'y' } else { 'n' }).collect()
+}
+
 /// The strides study's totals: per input, the strides completed (within the bounds) of
 /// every case and their sum; then the mean over the inputs.
 fn strides_text(outcomes: &[CaseOutcome]) -> String {
@@ -1251,7 +1263,7 @@ fn strides_text(outcomes: &[CaseOutcome]) -> String {
     inputs.dedup();
     let _ = writeln!(
         out,
-        "strides completed of {STRIDE_STUDY_STRIDES} per case (within the acceptance bounds):"
+        "strides completed of {STRIDE_STUDY_STRIDES} per case (within the acceptance bounds; stride by stride, y within):"
     );
     let mut totals = Vec::new();
     for input in &inputs {
@@ -1270,10 +1282,11 @@ fn strides_text(outcomes: &[CaseOutcome]) -> String {
             .iter()
             .map(|o| {
                 format!(
-                    "{} {} ({})",
+                    "{} {} ({}, {})",
                     o.name.trim_end_matches(&format!("_input{input}")),
                     o.strides_completed,
-                    o.strides_within_bounds
+                    o.strides_within_bounds,
+                    bounds_pattern(&o.stride_within_bounds)
                 )
             })
             .collect();
