@@ -184,11 +184,7 @@ fn print_result(out: &std::path::Path, prepared: &run::Prepared, outcome: &run::
         let measured = prepared.measured_values();
         println!(
             "  {} of {} strides within the acceptance bounds (against the '{}' record: cycle {}, step {})",
-            outcome
-                .acceptance
-                .iter()
-                .filter(|a| a.within_bounds)
-                .count(),
+            outcome.strides_within_bounds(),
             outcome.strides.len(),
             prepared.measured_gait,
             measured

@@ -171,9 +171,9 @@ pub struct MpcSettings {
     /// progress. Default 1e-6: solves whose region has collapsed stop instead of crawling
     /// (Subject 2's one cycle 14.9 → 9.7 s; its second single support's first solve spent
     /// 279 of 300 iterations at radii below 1e-6 moving the plan by 1.2e-6 in all). Five
-    /// strides over four inputs (nominal and three perturbations) 19, 15, 15, 15 of 30
-    /// against 18, 14, 15, 13 with the solver's own 1e-10 (the faithful preset's); IC study
-    /// 15 of 20 instead of 16 (docs/mpc.md).
+    /// strides over four inputs (the nominal one and three at an upward-velocity target of
+    /// about 0) 19, 15, 15, 15 of 30 against 18, 14, 15, 13 with the solver's own 1e-10 (the
+    /// faithful preset's); IC study 15 of 20 instead of 16 (docs/mpc.md).
     #[serde(default = "default_trust_radius_min")]
     pub trust_radius_min: f64,
 }

@@ -254,11 +254,7 @@ fn summary_json(prepared: &Prepared, outcome: &Outcome) -> String {
         configuration: &inputs.config.configuration,
         strides_requested: inputs.strides,
         strides_completed: outcome.strides.len(),
-        strides_within_bounds: outcome
-            .acceptance
-            .iter()
-            .filter(|a| a.within_bounds)
-            .count(),
+        strides_within_bounds: outcome.strides_within_bounds(),
         events,
         periods,
         metrics: outcome.strides.first(),

@@ -238,6 +238,13 @@ pub struct Outcome {
     pub wall_time_s: f64,
 }
 
+impl Outcome {
+    /// How many complete strides meet every acceptance bound.
+    pub fn strides_within_bounds(&self) -> usize {
+        self.acceptance.iter().filter(|a| a.within_bounds).count()
+    }
+}
+
 /// Runs the prepared simulation; `progress(periods_done, periods_total)` is called after every
 /// period.
 pub fn execute(prepared: &Prepared, progress: &mut dyn FnMut(usize, usize)) -> Outcome {

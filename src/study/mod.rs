@@ -643,11 +643,7 @@ pub fn run_case(case: &Case) -> CaseOutcome {
             .sum(),
         failures: outcome.result.periods.iter().map(|p| p.failures()).sum(),
         strides_completed: outcome.strides.len(),
-        strides_within_bounds: outcome
-            .acceptance
-            .iter()
-            .filter(|a| a.within_bounds)
-            .count(),
+        strides_within_bounds: outcome.strides_within_bounds(),
         stride_within_bounds: outcome.acceptance.iter().map(|a| a.within_bounds).collect(),
         open_loop: diagnostics,
         first_period_angles,
