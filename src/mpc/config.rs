@@ -396,7 +396,11 @@ pub struct Targets {
     pub step_length_m: Option<f64>,
     /// Walking speed, the pelvis forward velocity target at toe-off (m/s).
     pub speed_mps: Option<f64>,
-    /// Pelvis upward velocity at toe-off (m/s).
+    /// Upward velocity target at toe-off (m/s; of the COM or the pelvis, as
+    /// `costs.double_support.velocity_reference` says). 0, the default, means "from normal
+    /// gait" (`cycle::upward_velocity_at_toe_off`: −0.0086 m/s for Subject 2); any other
+    /// value replaces that one — it is not an offset (so exactly 0 cannot be asked for; use
+    /// a tiny value such as 1e-9).
     pub upward_velocity_mps: f64,
 }
 
