@@ -447,6 +447,7 @@ impl InternalModel {
         // the map allocates nothing (it runs after every RK4 step of every prediction).
         match self.constraint_count() {
             0 => {}
+            // No topology of sagittal7 pins a single component; kept for other layouts.
             1 => self.transition_sized::<{ NQ + 1 }>(x, dx),
             2 => self.transition_sized::<{ NQ + 2 }>(x, dx),
             3 => self.transition_sized::<{ NQ + 3 }>(x, dx),

@@ -64,19 +64,15 @@ fn generated_dynamics_allocate_nothing() {
     assert_eq!(count, 0, "the generated dynamics allocated {count} times");
 }
 
-/// Every contact topology size (2 to 6 constraints): dynamics with derivatives, and the
+/// Every contact topology (2 to 6 constraints): dynamics with derivatives, and the
 /// closest-point map with sensitivities from a state off the manifold.
 #[test]
 fn internal_model_steps_allocate_nothing() {
     let (model, actuation, _) = common::subject2();
     let base = common::standing_pose(&model);
     let mut rng = common::Rng::new(9);
-    for topology in [
-        Topology::SingleSupportLeftHeel,
-        Topology::SingleSupportLeft,
-        Topology::DoubleSupportLeftLeads,
-        Topology::Standing,
-    ] {
+    let mut sizes = std::collections::BTreeSet::new();
+    for topology in Topology::ALL {
         let internal = InternalModel::new(model.clone(), actuation.clone(), topology, &base);
         let mut q = base;
         for angle in q.iter_mut().skip(2) {
@@ -99,5 +95,7 @@ fn internal_model_steps_allocate_nothing() {
             internal.constraint_count()
         );
         assert!(x.iter().chain(&sensitivity).all(|v| v.is_finite()));
+        sizes.insert(internal.constraint_count());
     }
+    assert_eq!(sizes.into_iter().collect::<Vec<_>>(), vec![2, 3, 4, 5, 6]);
 }

@@ -535,4 +535,8 @@ fn study_tables_do_not_depend_on_the_job_count() {
     let two = study::table_csv(&study::run_cases(&cases, 2, &|_, _| {}));
     assert_eq!(one, two);
     assert_eq!(one.lines().count(), 4, "{one}");
+    // Every row has the header's columns.
+    let columns = |line: &str| line.matches(',').count();
+    let header = columns(one.lines().next().expect("a header"));
+    assert!(one.lines().all(|line| columns(line) == header), "{one}");
 }

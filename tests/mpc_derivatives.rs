@@ -59,13 +59,43 @@ fn double_support_derivatives_at_the_default_first_plan() {
     assert!(error < 1e-6, "{error:e}: {at}");
 }
 
-/// Double support from left heel strike with the foot-flat row soft (`soft_foot_flat`): the
-/// lead toe's height at the predicted foot-flat switch enters the objective squared, so its
-/// gradient carries the switch time's column.
+/// Equality rows of the first double support's NLP from left heel strike.
+fn double_support_equalities(config: MpcConfig) -> usize {
+    let prepared = prepared(config);
+    let (kind, lead) = CYCLE[0];
+    let mut controller = cycle::period_controller(
+        &prepared.plant,
+        &prepared.inputs.config,
+        &prepared.targets,
+        &prepared.initial,
+        kind,
+        lead,
+    );
+    let errors = controller
+        .derivative_check(&prepared.initial, 5.0, 1)
+        .expect("the perturbed point evaluates");
+    let mut rows: Vec<&str> = errors
+        .iter()
+        .filter_map(|(_, at)| at.strip_prefix("eq row ")?.split(' ').next())
+        .collect();
+    rows.sort_unstable();
+    rows.dedup();
+    rows.len()
+}
+
+/// Double support from left heel strike with the toe-down height soft
+/// (`soft_toe_down_height`): the lead toe's height at the predicted foot-flat switch leaves the
+/// equalities (one fewer) for the objective, squared, so the objective's gradient carries the
+/// switch time's column.
 #[test]
-fn double_support_derivatives_with_the_soft_foot_flat() {
+fn double_support_derivatives_with_the_soft_toe_down_height() {
     let mut config = MpcConfig::default_preset();
-    config.constraints.soft_foot_flat = true;
+    config.constraints.soft_toe_down_height = true;
+    assert_eq!(
+        double_support_equalities(config.clone()) + 1,
+        double_support_equalities(MpcConfig::default_preset()),
+        "the toe-down height row moves to the objective"
+    );
     let prepared = prepared(config);
     let (error, at) = worst_error(&prepared, 0, &prepared.initial);
     eprintln!("double support, soft foot flat: worst relative error {error:.2e} ({at})");

@@ -1,7 +1,8 @@
 //! The full-cycle acceptance bounds of a stride (issue 6): stance 55–65 % of the cycle on each
 //! side, double support 15–30 % in total, cycle time within 10 % and both step lengths within
-//! 5 % of the subject's measured values. The same bounds as `check_run.py`, applied to every
-//! stride of a walk, so that a multi-stride run says itself how many of its strides meet them.
+//! 5 % of the subject's measured values: the stride bounds of `check_run.py` (which also checks
+//! the status, the event order and the continuity), in its form |v − m| ≤ tol·m, applied to
+//! every stride of a walk, so that a multi-stride run says itself how many strides meet them.
 
 use super::StrideMetrics;
 use serde::Serialize;
@@ -56,7 +57,7 @@ pub fn assess(stride: &StrideMetrics, measured: MeasuredGait) -> StrideAcceptanc
     }
     if let Some(cycle) = measured.cycle_time_s {
         let off = stride.cycle_time_s / cycle - 1.0;
-        if off.abs() > CYCLE_TIME_TOLERANCE || off.is_nan() {
+        if (stride.cycle_time_s - cycle).abs() > CYCLE_TIME_TOLERANCE * cycle || off.is_nan() {
             outside.push(format!(
                 "cycle {:.3} s, {:+.1} % of the measured {cycle:.3} s (bound {:.0} %)",
                 stride.cycle_time_s,
@@ -71,7 +72,7 @@ pub fn assess(stride: &StrideMetrics, measured: MeasuredGait) -> StrideAcceptanc
             ("right", stride.step_length_right_m),
         ] {
             let off = length / step - 1.0;
-            if off.abs() > STEP_LENGTH_TOLERANCE || off.is_nan() {
+            if (length - step).abs() > STEP_LENGTH_TOLERANCE * step || off.is_nan() {
                 outside.push(format!(
                     "{side} step {length:.3} m, {:+.1} % of the measured {step:.3} m (bound {:.0} %)",
                     100.0 * off,

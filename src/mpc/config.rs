@@ -359,7 +359,7 @@ pub struct ConstraintSettings {
     /// left whole periods without a usable plan (Subject 4 AFO's third double support: 0 of 7
     /// steps applied, the toe 4 cm up at the switch; docs/mpc.md). Default false.
     #[serde(default)]
-    pub soft_foot_flat: bool,
+    pub soft_toe_down_height: bool,
     /// Single support: the largest knee flexion of the swing leg (clinical degrees), a soft
     /// row like the normal ranges; 0 = the joint's normal range only. Normal gait peaks at
     /// about 60–65° in initial/mid swing (Perry & Burnfield 2010, ch. 4; Winter 1991); without
@@ -509,7 +509,7 @@ impl MpcConfig {
                 step_length_equality: false,
                 min_step_fraction: 0.0,
                 soft_stance_heel: false,
-                soft_foot_flat: false,
+                soft_toe_down_height: false,
                 swing_knee_flexion_max_deg: 0.0,
                 swing_ankle_range_deg: any_ankle_angle(),
                 heel_strike_speed_mps: 1.0,

@@ -213,7 +213,7 @@ enum RowSpec {
         point: usize,
         swing_heel: Option<bool>,
     },
-    /// `(floor − y_heel)/STANCE_HEEL_SCALE_M ≤ 0` for the heel of a single support's stance
+    /// `(floor − y_heel)/SOFT_HEIGHT_SCALE_M ≤ 0` for the heel of a single support's stance
     /// foot while it is not pinned (the foot on its toe), soft: the compliant plant may put
     /// that heel down again, which the prediction (no toe-to-flat switch) cannot, so a hard
     /// row can make the plan locally infeasible.
@@ -230,11 +230,11 @@ enum RowSpec {
         joint: usize,
         sign: f64,
     },
-    /// `(y_point(t_node) − ground)/STANCE_HEEL_SCALE_M = 0`, soft: the toe of a foot on its
-    /// heel reaches the ground at the foot-flat switch (`constraints.soft_foot_flat`; the
+    /// `(y_point(t_node) − ground)/SOFT_HEIGHT_SCALE_M = 0`, soft: the toe of a foot on its
+    /// heel reaches the ground at the foot-flat switch (`constraints.soft_toe_down_height`; the
     /// hard form is `HeightAt`). A toe that cannot come down by then, behind a body that does
     /// not rotate forward, leaves the hard row unsatisfiable and no plan of the step usable.
-    LandingHeight { node: usize, point: usize },
+    ToeDownHeight { node: usize, point: usize },
     /// `ẏ_point(t_node) = 0` (soft foot flat).
     VelocityAt { node: usize, point: usize },
     /// `sign·v_axis(point, t_node) − bound ≤ 0` (a soft heel strike).
@@ -268,7 +268,7 @@ impl RowSpec {
             self,
             RowSpec::JointAbove { .. }
                 | RowSpec::StanceHeelAbove { .. }
-                | RowSpec::LandingHeight { .. }
+                | RowSpec::ToeDownHeight { .. }
                 | RowSpec::VelocityBound { .. }
                 | RowSpec::Unloading { .. }
                 | RowSpec::VelocityAt { .. }
@@ -339,9 +339,9 @@ pub struct MpcProblem<'a> {
 /// the scaled row value).
 const SOFT_WEIGHT: f64 = 1.0e3;
 
-/// Length scale of the soft stance-heel row (m): a heel 1 cm into the ground costs
-/// `SOFT_WEIGHT` per node.
-const STANCE_HEEL_SCALE_M: f64 = 0.01;
+/// Length scale of the soft height rows (m): the stance heel 1 cm into the ground, or a
+/// landing toe 1 cm above it at the predicted foot flat, costs `SOFT_WEIGHT` per node.
+const SOFT_HEIGHT_SCALE_M: f64 = 0.01;
 
 /// Contact point positions and Jacobians at one node, computed once per evaluation.
 type PointCache = ([[f64; 2]; 4], [[f64; NQ]; 8]);
@@ -638,8 +638,8 @@ impl<'a> MpcProblem<'a> {
                 // The toe reaches the ground at rest.
                 Switch::ToeDown(point) => {
                     let node = first + n;
-                    eq.push(if c.soft_foot_flat {
-                        RowSpec::LandingHeight { node, point }
+                    eq.push(if c.soft_toe_down_height {
+                        RowSpec::ToeDownHeight { node, point }
                     } else {
                         RowSpec::HeightAt { node, point }
                     });
@@ -1441,7 +1441,7 @@ impl<'a> MpcProblem<'a> {
                 }
                 Row { value, gradient: g }
             }
-            RowSpec::LandingHeight { node, point } => {
+            RowSpec::ToeDownHeight { node, point } => {
                 let mut row = self.raw_row(
                     &RowSpec::HeightAt {
                         node: *node,
@@ -1451,10 +1451,10 @@ impl<'a> MpcProblem<'a> {
                     derivatives,
                     cache,
                 );
-                row.value /= STANCE_HEEL_SCALE_M;
+                row.value /= SOFT_HEIGHT_SCALE_M;
                 row.gradient
                     .iter_mut()
-                    .for_each(|g| *g /= STANCE_HEEL_SCALE_M);
+                    .for_each(|g| *g /= SOFT_HEIGHT_SCALE_M);
                 row
             }
             RowSpec::StanceHeelAbove { node, point } => {
@@ -1468,10 +1468,10 @@ impl<'a> MpcProblem<'a> {
                     derivatives,
                     cache,
                 );
-                row.value /= STANCE_HEEL_SCALE_M;
+                row.value /= SOFT_HEIGHT_SCALE_M;
                 row.gradient
                     .iter_mut()
-                    .for_each(|g| *g /= STANCE_HEEL_SCALE_M);
+                    .for_each(|g| *g /= SOFT_HEIGHT_SCALE_M);
                 row
             }
             RowSpec::JointAbove { node, joint, sign } => {

@@ -315,10 +315,12 @@ pub fn evaluate(prepared: &Prepared, result: CycleResult, wall_time_s: f64) -> O
     let events = evaluation::events(&result.periods);
     let strides = evaluation::stride_metrics(&prepared.plant, &result);
     let measured = prepared.measured_values();
-    let acceptance = strides
+    let acceptance: Vec<StrideAcceptance> = strides
         .iter()
         .map(|m| evaluation::acceptance::assess(m, measured))
         .collect();
+    // One verdict per stride: the writers zip the two.
+    debug_assert_eq!(acceptance.len(), strides.len());
     let cycles = evaluation::joint_angle_cycles(&result.samples, &strides, &prepared.clinical);
     let comparisons = cycles
         .as_ref()

@@ -138,7 +138,7 @@ pub struct CaseOutcome {
     /// Complete strides within every acceptance bound (`evaluation::acceptance`).
     pub strides_within_bounds: usize,
     /// Each complete stride: within every acceptance bound or not.
-    pub stride_within_bounds: Vec<bool>,
+    pub stride_verdicts: Vec<bool>,
     /// The open-loop solve's statistics and plan diagnostics.
     pub open_loop: Option<(StepStats, Option<PlanDiagnostics>)>,
     /// Joint angles (deg, model convention) of the first period at 101 evenly spaced times,
@@ -644,7 +644,7 @@ pub fn run_case(case: &Case) -> CaseOutcome {
         failures: outcome.result.periods.iter().map(|p| p.failures()).sum(),
         strides_completed: outcome.strides.len(),
         strides_within_bounds: outcome.strides_within_bounds(),
-        stride_within_bounds: outcome.acceptance.iter().map(|a| a.within_bounds).collect(),
+        stride_verdicts: outcome.acceptance.iter().map(|a| a.within_bounds).collect(),
         open_loop: diagnostics,
         first_period_angles,
         wall_time_s,
@@ -706,7 +706,7 @@ pub fn table_csv(outcomes: &[CaseOutcome]) -> String {
     for name in &parameter_names {
         let _ = write!(out, ",{name}");
     }
-    out.push_str(",status,outcome,events,ss_heel_strike,ss_step_length_m,ss_step_error_pct,ss_early_contact,ss_early_contact_after_s,ss_success,end_pelvis_vx_mps,end_pelvis_vy_mps,mpc_steps,sqp_iterations,unapplied_solves,strides_completed,strides_within_bounds,stride_within_bounds");
+    out.push_str(",status,outcome,events,ss_heel_strike,ss_step_length_m,ss_step_error_pct,ss_early_contact,ss_early_contact_after_s,ss_success,end_pelvis_vx_mps,end_pelvis_vy_mps,mpc_steps,sqp_iterations,unapplied_solves,strides_completed,strides_within_bounds,stride_verdicts");
     out.push_str(",target_cycle_time_s,target_step_length_m,cycle_time_s,step_length_left_m,step_length_right_m,stance_pct_left,stance_pct_right,double_support_pct");
     out.push_str(",open_loop_status,open_loop_iterations,open_loop_step_length_m,open_loop_heel_height_m,sensitivity_sv_max,sensitivity_sv_min,open_loop_effort,open_loop_peak_torque_nm\n");
     for o in outcomes {
@@ -747,7 +747,7 @@ pub fn table_csv(outcomes: &[CaseOutcome]) -> String {
             o.failures,
             o.strides_completed,
             o.strides_within_bounds,
-            bounds_pattern(&o.stride_within_bounds)
+            bounds_pattern(&o.stride_verdicts)
         );
         let _ = write!(out, ",{},{}", o.targets.0, o.targets.1);
         match &o.metrics {
@@ -1278,11 +1278,12 @@ fn strides_text(outcomes: &[CaseOutcome]) -> String {
             .iter()
             .map(|o| {
                 format!(
-                    "{} {} ({}, {})",
-                    o.name.trim_end_matches(&format!("_input{input}")),
+                    "{} {} {} ({}, {})",
+                    parameter(o, "subject"),
+                    parameter(o, "condition"),
                     o.strides_completed,
                     o.strides_within_bounds,
-                    bounds_pattern(&o.stride_within_bounds)
+                    bounds_pattern(&o.stride_verdicts)
                 )
             })
             .collect();
@@ -1312,12 +1313,13 @@ mod tests {
         let cases = cases(StudyKind::Strides, &MpcConfig::default_preset()).expect("inputs");
         assert_eq!(cases.len(), 6 * STRIDE_STUDY_OFFSETS_MPS.len());
         for (k, offset) in STRIDE_STUDY_OFFSETS_MPS.iter().enumerate() {
-            let nominal = &cases[k * 6..(k + 1) * 6];
-            for (case, reference) in nominal.iter().zip(&cases[..6]) {
+            let block = &cases[k * 6..(k + 1) * 6];
+            for (case, reference) in block.iter().zip(&cases[..6]) {
                 let moved = case.prepared.targets.upward_velocity_mps
                     - reference.prepared.targets.upward_velocity_mps;
                 assert!((moved - offset).abs() < 1e-12, "{}: {moved}", case.name);
                 assert_eq!(case.settings.strides, STRIDE_STUDY_STRIDES);
+                // Whole strides: the stumble test applies (cycle::stumble_test).
                 assert!(case.settings.periods.is_none(), "whole strides");
             }
         }
