@@ -78,11 +78,28 @@ fn subject2_walks_a_full_cycle() {
         Some(&heel_strike),
         "swing touchdowns {swing_touchdowns:?}, heel strike {heel_strike}"
     );
-    // The run's own verdict against the acceptance bounds agrees with the checks below.
+    // The run's own verdict against the acceptance bounds agrees with the checks below, and
+    // summary.json carries it.
     assert!(
         outcome.acceptance[0].within_bounds,
         "{:?}",
         outcome.acceptance[0].outside_bounds
+    );
+    let folder = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cycle-subject2-summary");
+    gaitmpc::run::write_run_folder(&folder, &prepared, &outcome, true).expect("a run folder");
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(folder.join("summary.json")).expect("summary.json"),
+    )
+    .expect("summary.json parses");
+    assert_eq!(summary["strides_within_bounds"], 1);
+    assert_eq!(summary["strides"][0]["within_bounds"], true);
+    assert_eq!(
+        summary["strides"][0]["outside_bounds"],
+        serde_json::json!([])
+    );
+    assert_eq!(
+        summary["strides"][0]["cycle_time_s"], summary["metrics"]["cycle_time_s"],
+        "the stride's metrics flattened beside its verdict"
     );
     let m = &outcome.strides[0];
     let step = prepared.targets.step_length_m;
