@@ -294,6 +294,13 @@ struct Row {
 }
 
 impl Row {
+    /// The row divided by `scale` (value and gradient): a length in units of `scale`.
+    fn divided_by(mut self, scale: f64) -> Row {
+        self.value /= scale;
+        self.gradient.iter_mut().for_each(|g| *g /= scale);
+        self
+    }
+
     /// The sum of two rows (values and gradients).
     fn plus(self, other: Row) -> Row {
         Row {
@@ -1441,8 +1448,8 @@ impl<'a> MpcProblem<'a> {
                 }
                 Row { value, gradient: g }
             }
-            RowSpec::ToeDownHeight { node, point } => {
-                let mut row = self.raw_row(
+            RowSpec::ToeDownHeight { node, point } => self
+                .raw_row(
                     &RowSpec::HeightAt {
                         node: *node,
                         point: *point,
@@ -1450,15 +1457,10 @@ impl<'a> MpcProblem<'a> {
                     end_time,
                     derivatives,
                     cache,
-                );
-                row.value /= SOFT_HEIGHT_SCALE_M;
-                row.gradient
-                    .iter_mut()
-                    .for_each(|g| *g /= SOFT_HEIGHT_SCALE_M);
-                row
-            }
-            RowSpec::StanceHeelAbove { node, point } => {
-                let mut row = self.raw_row(
+                )
+                .divided_by(SOFT_HEIGHT_SCALE_M),
+            RowSpec::StanceHeelAbove { node, point } => self
+                .raw_row(
                     &RowSpec::Above {
                         node: *node,
                         point: *point,
@@ -1467,13 +1469,8 @@ impl<'a> MpcProblem<'a> {
                     end_time,
                     derivatives,
                     cache,
-                );
-                row.value /= SOFT_HEIGHT_SCALE_M;
-                row.gradient
-                    .iter_mut()
-                    .for_each(|g| *g /= SOFT_HEIGHT_SCALE_M);
-                row
-            }
+                )
+                .divided_by(SOFT_HEIGHT_SCALE_M),
             RowSpec::JointAbove { node, joint, sign } => {
                 let i = coordinate_of_joint(*joint);
                 let theta = self.rollout.states[*node][i];

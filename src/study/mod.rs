@@ -133,11 +133,8 @@ pub struct CaseOutcome {
     pub sqp_iterations: usize,
     /// Solves not applied.
     pub failures: usize,
-    /// Complete strides (whole cycles before a fall, a stumble or a missing event).
-    pub strides_completed: usize,
-    /// Complete strides within every acceptance bound (`evaluation::acceptance`).
-    pub strides_within_bounds: usize,
-    /// Each complete stride: within every acceptance bound or not.
+    /// Each complete stride (whole cycles before a fall, a stumble or a missing event):
+    /// within every acceptance bound (`evaluation::acceptance`) or not.
     pub stride_verdicts: Vec<bool>,
     /// The open-loop solve's statistics and plan diagnostics.
     pub open_loop: Option<(StepStats, Option<PlanDiagnostics>)>,
@@ -147,6 +144,26 @@ pub struct CaseOutcome {
     pub first_period_angles: Vec<[f64; 6]>,
     /// Wall time (s).
     pub wall_time_s: f64,
+}
+
+impl CaseOutcome {
+    /// The value of parameter `name`, if the case has it.
+    pub fn parameter(&self, name: &str) -> Option<&str> {
+        self.parameters
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, v)| v.as_str())
+    }
+
+    /// Complete strides.
+    pub fn strides_completed(&self) -> usize {
+        self.stride_verdicts.len()
+    }
+
+    /// Complete strides within every acceptance bound.
+    pub fn strides_within_bounds(&self) -> usize {
+        self.stride_verdicts.iter().filter(|&&w| w).count()
+    }
 }
 
 fn load(subject: &str, condition: &str, config: MpcConfig) -> Result<Prepared, InputError> {
@@ -404,42 +421,43 @@ pub fn cases(kind: StudyKind, base: &MpcConfig) -> Result<Vec<Case>, InputError>
             }
         }
         StudyKind::Strides => {
+            // Each case's resolved target, once; then every input's case exactly as `gait
+            // simulate --config` with the offset target would run it.
+            let mut resolved_cases = Vec::new();
+            for subject in ["subject1", "subject2", "subject4"] {
+                for condition in ["normal", "afo-right"] {
+                    let resolved = load(subject, condition, base.clone())?
+                        .targets
+                        .upward_velocity_mps;
+                    resolved_cases.push((subject, condition, resolved));
+                }
+            }
             for (input, offset) in STRIDE_STUDY_OFFSETS_MPS.iter().enumerate() {
-                for subject in ["subject1", "subject2", "subject4"] {
-                    for condition in ["normal", "afo-right"] {
-                        // The resolved target first, then the case exactly as `gait simulate
-                        // --config` with the offset target would run it.
-                        let resolved = load(subject, condition, base.clone())?
-                            .targets
-                            .upward_velocity_mps;
-                        let mut config = base.clone();
-                        config.targets.upward_velocity_mps = resolved + offset;
-                        let label = config.configuration.clone();
-                        let prepared = load(subject, condition, config)?;
-                        let initial = prepared.initial.clone();
-                        let record_interval_s = prepared.inputs.record_interval_s;
-                        out.push(Case {
-                            name: format!("{subject}_{condition}_input{input}"),
-                            config: label,
-                            parameters: vec![
-                                ("subject".into(), subject.into()),
-                                ("condition".into(), condition.into()),
-                                ("input".into(), input.to_string()),
-                                ("upward_velocity_offset_mps".into(), offset.to_string()),
-                                (
-                                    "upward_velocity_target_mps".into(),
-                                    (resolved + offset).to_string(),
-                                ),
-                            ],
-                            prepared,
-                            initial,
-                            settings: CycleSettings::strides(
-                                STRIDE_STUDY_STRIDES,
-                                record_interval_s,
+                for &(subject, condition, resolved) in &resolved_cases {
+                    let mut config = base.clone();
+                    config.targets.upward_velocity_mps = resolved + offset;
+                    let label = config.configuration.clone();
+                    let prepared = load(subject, condition, config)?;
+                    let initial = prepared.initial.clone();
+                    let record_interval_s = prepared.inputs.record_interval_s;
+                    out.push(Case {
+                        name: format!("{subject}_{condition}_input{input}"),
+                        config: label,
+                        parameters: vec![
+                            ("subject".into(), subject.into()),
+                            ("condition".into(), condition.into()),
+                            ("input".into(), input.to_string()),
+                            ("upward_velocity_offset_mps".into(), offset.to_string()),
+                            (
+                                "upward_velocity_target_mps".into(),
+                                (resolved + offset).to_string(),
                             ),
-                            open_loop: false,
-                        });
-                    }
+                        ],
+                        prepared,
+                        initial,
+                        settings: CycleSettings::strides(STRIDE_STUDY_STRIDES, record_interval_s),
+                        open_loop: false,
+                    });
                 }
             }
         }
@@ -642,8 +660,6 @@ pub fn run_case(case: &Case) -> CaseOutcome {
             .map(|s| s.sqp_iterations)
             .sum(),
         failures: outcome.result.periods.iter().map(|p| p.failures()).sum(),
-        strides_completed: outcome.strides.len(),
-        strides_within_bounds: outcome.strides_within_bounds(),
         stride_verdicts: outcome.acceptance.iter().map(|a| a.within_bounds).collect(),
         open_loop: diagnostics,
         first_period_angles,
@@ -745,8 +761,8 @@ pub fn table_csv(outcomes: &[CaseOutcome]) -> String {
             o.mpc_steps,
             o.sqp_iterations,
             o.failures,
-            o.strides_completed,
-            o.strides_within_bounds,
+            o.strides_completed(),
+            o.strides_within_bounds(),
             bounds_pattern(&o.stride_verdicts)
         );
         let _ = write!(out, ",{},{}", o.targets.0, o.targets.1);
@@ -929,9 +945,7 @@ fn write_plots(
         let mut groups: Vec<Vec<(f64, f64)>> = Vec::new();
         for o in outcomes {
             let label = format!("{}: {}", o.config, o.outcome);
-            let x = o.parameters.iter().find(|(k, _)| k == "pelvis_x_m");
-            let y = o.parameters.iter().find(|(k, _)| k == "pelvis_y_m");
-            let (Some((_, x)), Some((_, y))) = (x, y) else {
+            let (Some(x), Some(y)) = (o.parameter("pelvis_x_m"), o.parameter("pelvis_y_m")) else {
                 continue;
             };
             let (Ok(x), Ok(y)) = (x.parse::<f64>(), y.parse::<f64>()) else {
@@ -1248,14 +1262,10 @@ fn bounds_pattern(within: &[bool]) -> String {
 /// every case and their sum; then the mean over the inputs.
 fn strides_text(outcomes: &[CaseOutcome]) -> String {
     let mut out = String::new();
-    let parameter = |o: &CaseOutcome, name: &str| {
-        o.parameters
-            .iter()
-            .find(|(k, _)| k == name)
-            .map(|(_, v)| v.clone())
-            .unwrap_or_default()
-    };
-    let mut inputs: Vec<String> = outcomes.iter().map(|o| parameter(o, "input")).collect();
+    let mut inputs: Vec<&str> = outcomes
+        .iter()
+        .filter_map(|o| o.parameter("input"))
+        .collect();
     inputs.dedup();
     let _ = writeln!(
         out,
@@ -1265,24 +1275,24 @@ fn strides_text(outcomes: &[CaseOutcome]) -> String {
     for input in &inputs {
         let cases: Vec<&CaseOutcome> = outcomes
             .iter()
-            .filter(|o| parameter(o, "input") == *input)
+            .filter(|o| o.parameter("input") == Some(*input))
             .collect();
-        let completed: usize = cases.iter().map(|o| o.strides_completed).sum();
-        let within: usize = cases.iter().map(|o| o.strides_within_bounds).sum();
+        let completed: usize = cases.iter().map(|o| o.strides_completed()).sum();
+        let within: usize = cases.iter().map(|o| o.strides_within_bounds()).sum();
         totals.push(completed);
         let offset = cases
             .first()
-            .map(|o| parameter(o, "upward_velocity_offset_mps"))
+            .and_then(|o| o.parameter("upward_velocity_offset_mps"))
             .unwrap_or_default();
         let per_case: Vec<String> = cases
             .iter()
             .map(|o| {
                 format!(
                     "{} {} {} ({}, {})",
-                    parameter(o, "subject"),
-                    parameter(o, "condition"),
-                    o.strides_completed,
-                    o.strides_within_bounds,
+                    o.parameter("subject").unwrap_or_default(),
+                    o.parameter("condition").unwrap_or_default(),
+                    o.strides_completed(),
+                    o.strides_within_bounds(),
                     bounds_pattern(&o.stride_verdicts)
                 )
             })
