@@ -111,6 +111,18 @@ pub enum PeriodEnd {
     },
 }
 
+impl PeriodEnd {
+    /// When the period ended (s), whatever the reason.
+    pub fn time(&self) -> f64 {
+        match self {
+            PeriodEnd::Event { time, .. }
+            | PeriodEnd::Fell { time, .. }
+            | PeriodEnd::EventMissing { time }
+            | PeriodEnd::Diverged { time } => *time,
+        }
+    }
+}
+
 /// The result of one period.
 #[derive(Clone, Debug, Serialize)]
 pub struct PeriodResult {

@@ -23,7 +23,7 @@ use crate::mpc::{
     BasisKind, MpcConfig, PeriodEnd, PeriodKind, PlanDiagnostics, StepStats, ToeOffRule,
     VelocityReference,
 };
-use crate::plant::PlantState;
+use crate::plant::{PlantSample, PlantState};
 use crate::run::{self, Inputs, Prepared};
 use crate::subject::{AngleSource, InputError, Side, normative};
 use serde::Serialize;
@@ -580,12 +580,7 @@ pub fn run_case(case: &Case) -> CaseOutcome {
                 step_error_pct,
                 early_contact,
                 early_contact_after_s,
-                duration_s: match period.end {
-                    PeriodEnd::Event { time, .. }
-                    | PeriodEnd::Fell { time, .. }
-                    | PeriodEnd::EventMissing { time }
-                    | PeriodEnd::Diverged { time } => time - period.start_s,
-                },
+                duration_s: period.end.time() - period.start_s,
                 success: heel_strike && step_error_pct.abs() <= 2.0 && !early_contact,
             }
         });
@@ -594,23 +589,7 @@ pub fn run_case(case: &Case) -> CaseOutcome {
         .unwrap_or([f64::NAN; 2]);
     let first_period_angles = first
         .map(|period| {
-            let samples: Vec<_> = outcome
-                .result
-                .samples
-                .iter()
-                .filter(|s| s.t >= period.start_s - 1e-9)
-                .collect();
-            let end = samples.last().map(|s| s.t).unwrap_or(period.start_s);
-            (0..=100)
-                .map(|k| {
-                    let t = period.start_s + (end - period.start_s) * k as f64 / 100.0;
-                    let s = samples
-                        .iter()
-                        .min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()));
-                    s.map(|s| std::array::from_fn(|j| s.q[3 + j].to_degrees()))
-                        .unwrap_or([f64::NAN; 6])
-                })
-                .collect()
+            period_joint_angles(&outcome.result.samples, period.start_s, period.end.time())
         })
         .unwrap_or_default();
     let outcome_label = match (&single_support, first.map(|p| p.kind)) {
@@ -665,6 +644,26 @@ pub fn run_case(case: &Case) -> CaseOutcome {
         first_period_angles,
         wall_time_s,
     }
+}
+
+/// Joint angles (deg, model convention: `q[3..9]`) at 101 evenly spaced times from `start_s`
+/// to `end_s` (s), each from the sample nearest in time among those inside the period (a
+/// multi-period run's later samples are not used); NaN where the period has no sample.
+fn period_joint_angles(samples: &[PlantSample], start_s: f64, end_s: f64) -> Vec<[f64; 6]> {
+    let inside: Vec<&PlantSample> = samples
+        .iter()
+        .filter(|s| s.t >= start_s - 1e-9 && s.t <= end_s + 1e-9)
+        .collect();
+    (0..=100)
+        .map(|k| {
+            let t = start_s + (end_s - start_s) * k as f64 / 100.0;
+            inside
+                .iter()
+                .min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()))
+                .map(|s| std::array::from_fn(|j| s.q[3 + j].to_degrees()))
+                .unwrap_or([f64::NAN; 6])
+        })
+        .collect()
 }
 
 /// Runs the cases on `jobs` threads (in order of the input, whatever the thread count);
@@ -1314,6 +1313,39 @@ fn strides_text(outcomes: &[CaseOutcome]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The first period's angles come from its own samples only: a later period's samples
+    /// (here a knee at 90 deg) never appear, and the 101 times span the period, not the run.
+    #[test]
+    fn period_joint_angles_stays_inside_the_period() {
+        let sample = |t: f64, knee_deg: f64| PlantSample {
+            t,
+            q: std::array::from_fn(|i| if i == 4 { knee_deg.to_radians() } else { 0.0 }),
+            qd: [0.0; crate::model::NQ],
+            torques: Default::default(),
+            contact_forces: [[0.0; 2]; crate::contact::NP],
+            contact_positions: [[0.0; 2]; crate::contact::NP],
+            com: [0.0; 2],
+            com_velocity: [0.0; 2],
+        };
+        // First period 0-0.1 s with the knee going 0 -> 10 deg; a second period to 1 s at 90.
+        let mut samples: Vec<_> = (0..=10)
+            .map(|k| sample(0.01 * k as f64, k as f64))
+            .collect();
+        samples.extend((1..=90).map(|k| sample(0.1 + 0.01 * k as f64, 90.0)));
+        let angles = period_joint_angles(&samples, 0.0, 0.1);
+        assert_eq!(angles.len(), 101);
+        assert!((angles[0][1] - 0.0).abs() < 1e-12);
+        assert!((angles[50][1] - 5.0).abs() < 1e-9);
+        assert!((angles[100][1] - 10.0).abs() < 1e-9);
+        assert!(angles.iter().all(|a| a[1] <= 10.0 + 1e-9));
+        // No sample inside: NaN, not a neighbour from outside.
+        assert!(
+            period_joint_angles(&samples, 2.0, 3.0)
+                .iter()
+                .all(|a| a[1].is_nan())
+        );
+    }
 
     /// The strides study: the six cases under each input, whole strides with the stumble
     /// test on, the first input the configuration as given and the others its resolved
