@@ -341,6 +341,31 @@ fn walk_ratio_relation_round_trips() {
     assert!((DOUBLE_SUPPORT_FRACTION - 0.10).abs() < 1e-12);
 }
 
+/// `[targets] upward_velocity_mps`: absent, it comes from normal gait (−0.0086 m/s for
+/// Subject 2); given, it replaces that one, and 0 means exactly 0. The resolved configuration
+/// (what the run folder's config.toml holds) carries the value used.
+#[test]
+fn the_upward_velocity_target_is_resolved_unless_given() {
+    let resolved = prepared("subject2", MpcConfig::default_preset());
+    let from_normal_gait = resolved.targets.upward_velocity_mps;
+    assert!(
+        (from_normal_gait + 0.0086).abs() < 5e-4,
+        "{from_normal_gait}"
+    );
+    assert_eq!(
+        resolved.inputs.config.targets.upward_velocity_mps,
+        Some(from_normal_gait)
+    );
+    for given in [0.0, 0.02] {
+        let mut config = MpcConfig::default_preset();
+        config.targets.upward_velocity_mps = Some(given);
+        assert_eq!(
+            prepared("subject2", config).targets.upward_velocity_mps,
+            given
+        );
+    }
+}
+
 /// The swing-leg bounds tighten the swing knee's and ankle's ranges in single support only,
 /// inside the normal ranges, in the model's convention (knee flexion negative).
 #[test]

@@ -300,6 +300,16 @@ pub struct DoubleSupportCosts {
     /// Σ (angle − normal-gait angle)² of the lag leg's hip, knee and ankle at toe-off (1/rad²).
     #[serde(default)]
     pub end_posture: f64,
+    /// (v_orbit − walking speed)² at toe-off (s²/m²), with
+    /// v_orbit = (ẋ_c² − (g/z_c)·(x_c − x_heel)² − v²)/(2v) + v ≈ √(2 E_orbit): the speed at
+    /// which a linear inverted pendulum on the lead heel, started from the COM's state at
+    /// toe-off (position x_c, height z_c above the ground, velocity ẋ_c), would pass over the
+    /// heel (its orbital energy E_orbit = ½ẋ² − g/(2z)·d², Kajita et al. 2001, IEEE/RSJ IROS
+    /// "The 3D linear inverted pendulum mode"). Unlike `forward_velocity` it asks for more
+    /// speed the further the COM is behind the new stance heel at toe-off, which the single
+    /// support must then vault. Not in the thesis; 0 (off) by default.
+    #[serde(default)]
+    pub orbital_velocity: f64,
 }
 
 /// Cost weights per period.
@@ -397,11 +407,10 @@ pub struct Targets {
     /// Walking speed, the pelvis forward velocity target at toe-off (m/s).
     pub speed_mps: Option<f64>,
     /// Upward velocity target at toe-off (m/s; of the COM or the pelvis, as
-    /// `costs.double_support.velocity_reference` says). 0, the default, means "from normal
-    /// gait" (`cycle::upward_velocity_at_toe_off`: −0.0086 m/s for Subject 2); any other
-    /// value replaces that one — it is not an offset (so exactly 0 cannot be asked for; use
-    /// a tiny value such as 1e-9).
-    pub upward_velocity_mps: f64,
+    /// `costs.double_support.velocity_reference` says). Absent, the default: from normal gait
+    /// (`cycle::upward_velocity_at_toe_off`: −0.0086 m/s for Subject 2); a value replaces
+    /// that one (it is not an offset; 0 asks for exactly 0).
+    pub upward_velocity_mps: Option<f64>,
 }
 
 /// The complete MPC configuration.
@@ -494,6 +503,7 @@ impl MpcConfig {
                     com_work: 0.0,
                     fatigue: 0.0,
                     end_posture: 0.0,
+                    orbital_velocity: 0.0,
                 },
             },
             constraints: ConstraintSettings {
@@ -592,7 +602,7 @@ impl MpcConfig {
         // The optional targets are absent from the serialised preset: give the schema walk
         // their types.
         if let Some(toml::Value::Table(targets)) = merged.get_mut("targets") {
-            for key in ["step_length_m", "speed_mps"] {
+            for key in ["step_length_m", "speed_mps", "upward_velocity_mps"] {
                 targets.entry(key).or_insert(toml::Value::Float(0.0));
             }
         }
@@ -600,6 +610,7 @@ impl MpcConfig {
         if let Some(toml::Value::Table(targets)) = merged.get_mut("targets") {
             targets.remove("step_length_m");
             targets.remove("speed_mps");
+            targets.remove("upward_velocity_mps");
         }
         let deserialize = |table: &toml::Table| -> Result<MpcConfig, toml::de::Error> {
             toml::from_str(&toml::to_string(table).expect("a table serialises"))
@@ -679,6 +690,7 @@ impl MpcConfig {
             ("costs.single_support.foot_placement", s.foot_placement, 0.0, 1e9, ""),
             ("costs.single_support.foot_placement_max", s.foot_placement_max, -1.0, 2.0, ""),
             ("costs.double_support.forward_velocity", d.forward_velocity, 0.0, 1e9, ""),
+            ("costs.double_support.orbital_velocity", d.orbital_velocity, 0.0, 1e9, ""),
             ("costs.double_support.upward_velocity", d.upward_velocity, 0.0, 1e9, ""),
             ("costs.double_support.effort", d.effort, 0.0, 1e9, ""),
             ("costs.double_support.com_work", d.com_work, 0.0, 1e9, ""),
@@ -698,7 +710,6 @@ impl MpcConfig {
             ("constraints.swing_knee_flexion_max_deg", c.swing_knee_flexion_max_deg, 0.0, 140.0, "deg"),
             ("constraints.swing_ankle_range_deg[0]", c.swing_ankle_range_deg[0], -90.0, 90.0, "deg"),
             ("constraints.swing_ankle_range_deg[1]", c.swing_ankle_range_deg[1], -90.0, 90.0, "deg"),
-            ("targets.upward_velocity_mps", self.targets.upward_velocity_mps, -1.0, 1.0, "m/s"),
         ];
         for (field, value, lowest, highest, unit) in ranges {
             check_range(ctx, field, value, lowest, highest, unit)?;
@@ -735,6 +746,9 @@ impl MpcConfig {
         }
         if let Some(v) = t.speed_mps {
             check_range(ctx, "targets.speed_mps", v, 0.3, 3.0, "m/s")?;
+        }
+        if let Some(v) = t.upward_velocity_mps {
+            check_range(ctx, "targets.upward_velocity_mps", v, -1.0, 1.0, "m/s")?;
         }
         Ok(())
     }

@@ -996,6 +996,46 @@ impl<'a> MpcProblem<'a> {
         }
     }
 
+    /// v_orbit − v at node k (m/s), v the walking speed: v_orbit = v + (ẋ_c² − ω²d² − v²)/(2v),
+    /// ω² = g/z_c, d = x_c − x_heel (the lead heel), z_c the COM's height above the ground;
+    /// v_orbit ≈ √(ẋ_c² − ω²d²), the linear inverted pendulum's speed over the heel
+    /// (`DoubleSupportCosts::orbital_velocity`), linearised about v so that the row stays
+    /// smooth where the pendulum would not reach the heel (ẋ_c² < ω²d²). Gradient:
+    /// ∂/∂q = (2ẋ_c ∂ẋ_c/∂q − 2ω²d (J_c,x − J_heel,x) + ω²d²/z_c J_c,y)/(2v),
+    /// ∂/∂q̇ = ẋ_c J_c,x / v.
+    fn orbital_velocity(&self, k: usize, points: &PointCache, derivatives: bool) -> Row {
+        let speed = self.setup.forward_velocity;
+        let gravity = self.models[0].model().params.gravity;
+        let (p, j) = points;
+        let pivot = heel(self.setup.lead);
+        let (com, com_velocity, com_jacobian, dcom_velocity) = self.com_kinematics(k);
+        let behind = com[0] - p[pivot][0];
+        let height = com[1] - self.setup.ground_y;
+        let omega2 = gravity / height;
+        let vx = com_velocity[0];
+        let value = (vx * vx - omega2 * behind * behind - speed * speed) / (2.0 * speed);
+        let mut gradient = Vec::new();
+        if derivatives {
+            let mut row = [0.0; NX];
+            for i in 0..NQ {
+                row[i] = (2.0 * vx * dcom_velocity[0][i]
+                    - 2.0 * omega2 * behind * (com_jacobian[0][i] - j[2 * pivot][i])
+                    + omega2 * behind * behind / height * com_jacobian[1][i])
+                    / (2.0 * speed);
+                row[NQ + i] = vx * com_jacobian[0][i] / speed;
+            }
+            gradient = vec![0.0; self.rollout.nz];
+            for (i, r) in row.iter().enumerate() {
+                if *r != 0.0 {
+                    for (gc, s) in gradient.iter_mut().zip(self.rollout.dstate(k, i)) {
+                        *gc += r * s;
+                    }
+                }
+            }
+        }
+        Row { value, gradient }
+    }
+
     fn state_gradient(&self, k: usize, i: usize, derivatives: bool) -> Vec<f64> {
         if derivatives {
             self.rollout.dstate(k, i).to_vec()
@@ -1172,6 +1212,17 @@ impl<'a> MpcProblem<'a> {
                     &mut gradient,
                     &mut hessian,
                 );
+                if weights.double_support.orbital_velocity > 0.0 {
+                    let end_points = *cache[last].insert(self.points(last));
+                    let r = self.orbital_velocity(last, &end_points, derivatives);
+                    least_squares(
+                        weights.double_support.orbital_velocity,
+                        &r,
+                        &mut objective,
+                        &mut gradient,
+                        &mut hessian,
+                    );
+                }
             }
         }
         // ---- the moving leg's posture at the event ----

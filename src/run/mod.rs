@@ -168,12 +168,12 @@ pub fn prepare(mut inputs: Inputs) -> Result<Prepared, InputError> {
     let clinical = resolved.clinical;
     let bands = normative::angle_bands(AngleSource::Winter);
     let mut targets = GaitTargets::new(&plant, bands, &clinical, step_length_m, speed_mps);
-    if inputs.config.targets.upward_velocity_mps != 0.0 {
-        targets.upward_velocity_mps = inputs.config.targets.upward_velocity_mps;
+    if let Some(upward) = inputs.config.targets.upward_velocity_mps {
+        targets.upward_velocity_mps = upward;
     }
     inputs.config.targets.step_length_m = Some(step_length_m);
     inputs.config.targets.speed_mps = Some(speed_mps);
-    inputs.config.targets.upward_velocity_mps = targets.upward_velocity_mps;
+    inputs.config.targets.upward_velocity_mps = Some(targets.upward_velocity_mps);
     let initial = cycle::initial_state(&plant, &targets, bands, &clinical);
     let body_weight_n = plant.model().params.gravity * plant.total_mass();
     let measured_gait = measured;

@@ -435,7 +435,7 @@ pub fn cases(kind: StudyKind, base: &MpcConfig) -> Result<Vec<Case>, InputError>
             for (input, offset) in STRIDE_STUDY_OFFSETS_MPS.iter().enumerate() {
                 for &(subject, condition, resolved) in &resolved_cases {
                     let mut config = base.clone();
-                    config.targets.upward_velocity_mps = resolved + offset;
+                    config.targets.upward_velocity_mps = Some(resolved + offset);
                     let label = config.configuration.clone();
                     let prepared = load(subject, condition, config)?;
                     let initial = prepared.initial.clone();
