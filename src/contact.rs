@@ -17,7 +17,7 @@
 //! is set there) until it leaves it (y = 0 going up). Parameters and their sources are in
 //! `subjects/defaults.toml`.
 
-use crate::subject::{ContactParameters, ContactPointParameters};
+use crate::subject::{ContactParameters, ContactPointParameters, Side};
 use serde::Serialize;
 
 /// Number of contact points (heel_r, toe_r, heel_l, toe_l, as in the generated layout).
@@ -29,6 +29,24 @@ pub const POINT_NAMES: [&str; NP] = ["heel_r", "toe_r", "heel_l", "toe_l"];
 /// Which foot a contact point belongs to: 0 right, 1 left.
 pub const fn foot_of_point(point: usize) -> usize {
     point / 2
+}
+
+/// A foot's index (0 right, 1 left), as [`foot_of_point`] numbers them.
+pub const fn foot_of_side(side: Side) -> usize {
+    match side {
+        Side::Right => 0,
+        Side::Left => 1,
+    }
+}
+
+/// The contact-point index of a foot's heel.
+pub const fn heel_point(side: Side) -> usize {
+    2 * foot_of_side(side)
+}
+
+/// The contact-point index of a foot's toe.
+pub const fn toe_point(side: Side) -> usize {
+    heel_point(side) + 1
 }
 
 /// Penetration over which the vertical damper engages (m). Chosen at the static sink of a

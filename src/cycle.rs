@@ -556,14 +556,10 @@ pub fn period_setup(
     mass: f64,
 ) -> PeriodSetup {
     let (points, _) = contact_points(plant.model(), &state.q, &state.qd);
-    let heel = |side: Side| match side {
-        Side::Right => 0,
-        Side::Left => 2,
-    };
     // The plant registers heel strike when the swing heel crosses y = 0; the sunk stance
     // heel's level would put the planned strike a few mm (7 ms) late.
     let ground_y = match kind {
-        PeriodKind::DoubleSupport => points[heel(lead)][1].min(0.0),
+        PeriodKind::DoubleSupport => points[crate::contact::heel_point(lead)][1].min(0.0),
         PeriodKind::SingleSupport => 0.0,
     };
     let mut joint_ranges: [[f64; 2]; crate::actuation::NJ] =

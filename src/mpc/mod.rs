@@ -374,10 +374,6 @@ impl<'a> PeriodController<'a> {
         let mut all_events = Vec::new();
         let initial_contacts = state.contacts;
         let swing_or_lag = law::other(self.setup.lead);
-        let foot_index = |side: Side| match side {
-            Side::Right => 0,
-            Side::Left => 1,
-        };
         let window = self.config.mpc.control_window_s;
         let standing_height =
             self.plant.model().params.thigh_r_length + self.plant.model().params.shank_r_length;
@@ -423,13 +419,14 @@ impl<'a> PeriodController<'a> {
                     for (time, foot, event) in new_events {
                         let ended = match self.setup.kind {
                             PeriodKind::DoubleSupport => {
-                                foot == foot_index(swing_or_lag) && event == FootEvent::ToeOff
+                                foot == crate::contact::foot_of_side(swing_or_lag)
+                                    && event == FootEvent::ToeOff
                             }
                             // A swing foot that touches down behind the stance heel scuffs the
                             // ground early in swing: not a heel strike (the plant carries the
                             // contact; the period goes on).
                             PeriodKind::SingleSupport => {
-                                foot == foot_index(swing_or_lag)
+                                foot == crate::contact::foot_of_side(swing_or_lag)
                                     && event == FootEvent::HeelStrike
                                     && self.swing_heel_ahead(state)
                             }

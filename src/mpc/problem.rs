@@ -29,13 +29,14 @@
 //! * joint angles within their normal ranges and MPC-joint torques within their limits.
 
 use crate::actuation::{JointVector, NJ, coordinate_of_joint};
+use crate::contact::{heel_point as heel, toe_point as toe};
 use crate::internal::{InternalModel, NX, State};
 use crate::model::{NQ, eom};
 use crate::mpc::config::{MpcConfig, ToeOffRule, VelocityReference};
-use crate::mpc::law::{ControlLaw, other};
+use crate::mpc::law::{ControlLaw, joint_index, other};
 use crate::mpc::rollout::{Rollout, RolloutInput, SegmentInput};
 use crate::solver::{EvalLevel, EvaluationError, Nlp, NlpDims, NlpEval};
-use crate::subject::Side;
+use crate::subject::{JointKind, Side};
 use eom::Topology;
 
 /// Which period.
@@ -82,17 +83,6 @@ pub struct PeriodSetup {
     /// Hip, knee and ankle angles (model, rad) of the moving leg (DS: the lag leg; SS: the
     /// swing leg) at the period's event in normal gait: the end-posture target.
     pub end_posture: [f64; 3],
-}
-
-/// Contact-point indices (heel_r, toe_r, heel_l, toe_l).
-fn heel(side: Side) -> usize {
-    match side {
-        Side::Right => 0,
-        Side::Left => 2,
-    }
-}
-fn toe(side: Side) -> usize {
-    heel(side) + 1
 }
 
 /// A contact change inside the horizon, at a time that is a decision variable.
@@ -1231,16 +1221,11 @@ impl<'a> MpcProblem<'a> {
             PeriodKind::DoubleSupport => weights.double_support.end_posture,
         };
         if posture_w > 0.0 {
-            let moving = match setup.kind {
-                PeriodKind::SingleSupport => other(setup.lead),
-                PeriodKind::DoubleSupport => other(setup.lead),
-            };
-            let first_joint = match moving {
-                Side::Right => 0,
-                Side::Left => 3,
-            };
-            for (k, target) in setup.end_posture.iter().enumerate() {
-                let i = coordinate_of_joint(first_joint + k);
+            // The swing leg (single support) or the lag leg (double support).
+            let moving = other(setup.lead);
+            let joints = [JointKind::Hip, JointKind::Knee, JointKind::Ankle];
+            for (kind, target) in joints.iter().zip(&setup.end_posture) {
+                let i = coordinate_of_joint(joint_index(*kind, moving));
                 let r = Row {
                     value: self.rollout.states[last][i] - target,
                     gradient: self.state_gradient(last, i, derivatives),
