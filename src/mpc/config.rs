@@ -264,8 +264,9 @@ pub struct SingleSupportCosts {
     /// step-length target alone lets the feet drift ahead of the body stride by stride until
     /// the body cannot vault the stance leg. One-sided, so that the first strides from the
     /// initial state (0.2–0.4 step lengths) and the steady ones are not pulled. Default 0
-    /// (off: 1e6 kept every single-cycle bound but completed 19 of 30 five-stride strides
-    /// against the default's 23; docs/mpc.md).
+    /// (off). Measured with `gait study strides` (four inputs, 30 strides each): 1e6 beyond
+    /// 0.40 L completed 24, 18, 20, 19 strides against the default's 19, 19, 21, 16 but
+    /// only 19 of the 24 first cycles; beyond 0.45 L 16, 14, 7, 19 (docs/mpc.md).
     #[serde(default)]
     pub foot_placement: f64,
     /// The largest swing-heel lead over the COM at heel strike before `foot_placement`
