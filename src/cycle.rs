@@ -35,6 +35,9 @@ pub struct GaitTargets {
     pub toe_off_posture: [f64; 3],
     /// Hip, knee, ankle (model, rad) of a leg at its heel strike in normal gait.
     pub heel_strike_posture: [f64; 3],
+    /// Hip, knee, ankle (model, rad) of the leading leg at the other leg's toe-off in normal
+    /// gait (the leading leg at the double-support fraction of its own cycle).
+    pub lead_toe_off_posture: [f64; 3],
 }
 
 /// Hip, knee and ankle angles (model, rad) of the normative mean curves at `percent` of the
@@ -65,6 +68,11 @@ impl GaitTargets {
                 100.0 * (0.5 + DOUBLE_SUPPORT_FRACTION),
             ),
             heel_strike_posture: normative_posture(bands, clinical, 0.0),
+            lead_toe_off_posture: normative_posture(
+                bands,
+                clinical,
+                100.0 * DOUBLE_SUPPORT_FRACTION,
+            ),
         };
         targets.upward_velocity_mps =
             upward_velocity_at_toe_off(plant, bands, clinical, targets.cycle_time_s());
@@ -607,6 +615,7 @@ pub fn period_setup(
             PeriodKind::SingleSupport => targets.heel_strike_posture,
             PeriodKind::DoubleSupport => targets.toe_off_posture,
         },
+        lead_toe_off_posture: targets.lead_toe_off_posture,
     }
 }
 

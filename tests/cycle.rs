@@ -366,6 +366,19 @@ fn the_upward_velocity_target_is_resolved_unless_given() {
     }
 }
 
+/// The leading leg's toe-off posture comes from the normative curves at the double-support
+/// fraction of its cycle: the loading-response knee (Winter: about 15-20° of flexion, model
+/// convention negative), the hip flexed and the ankle near neutral.
+#[test]
+fn the_lead_toe_off_posture_is_the_loading_response() {
+    let targets = prepared("subject2", MpcConfig::default_preset()).targets;
+    let [hip, knee, ankle] = targets.lead_toe_off_posture.map(f64::to_degrees);
+    eprintln!("lead leg at toe-off: hip {hip:.1}, knee {knee:.1}, ankle {ankle:.1} deg (model)");
+    assert!((-25.0..-8.0).contains(&knee), "knee {knee}");
+    assert!(hip > 10.0, "hip {hip}");
+    assert!(ankle.abs() < 10.0, "ankle {ankle}");
+}
+
 /// The swing-leg bounds tighten the swing knee's and ankle's ranges in single support only,
 /// inside the normal ranges, in the model's convention (knee flexion negative).
 #[test]

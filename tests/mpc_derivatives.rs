@@ -61,6 +61,18 @@ fn double_support_derivatives_with_the_orbital_velocity() {
     assert!(error < 1e-6, "{error:e}: {at}");
 }
 
+/// Double support with the lead-knee target on.
+#[test]
+fn double_support_derivatives_with_the_lead_knee_target() {
+    let mut config = MpcConfig::default_preset();
+    config.mpc.initial_guess_normal_moments = false;
+    config.costs.double_support.lead_knee = 1e3;
+    let prepared = prepared(config);
+    let (error, at) = worst_error(&prepared, 0, &prepared.initial);
+    eprintln!("double support, lead knee: worst relative error {error:.2e} ({at})");
+    assert!(error < 1e-6, "{error:e}: {at}");
+}
+
 /// Double support at perturbations of the default's first plan (normal-gait moments). Until the
 /// projection after each RK4 step was differentiated exactly, the heel-off-time column of the
 /// lead foot's friction row at the horizon's last node was off here by 8.3e-4 (an O(h⁴) error).

@@ -311,6 +311,13 @@ pub struct DoubleSupportCosts {
     /// support must then vault. Not in the thesis; 0 (off) by default.
     #[serde(default)]
     pub orbital_velocity: f64,
+    /// (lead knee − normal gait's)² at toe-off (1/rad²), the target the normative knee at
+    /// the double-support fraction of the leading leg's cycle (Winter: about 15° of flexion
+    /// at 10 % GC): limits the weight-acceptance flexion of the new stance knee, which
+    /// otherwise lowers the COM in double support (cheaply, for the velocity targets) and
+    /// leaves the single support to lift it again. Not in the thesis; 0 (off) by default.
+    #[serde(default)]
+    pub lead_knee: f64,
 }
 
 /// Cost weights per period.
@@ -505,6 +512,7 @@ impl MpcConfig {
                     fatigue: 0.0,
                     end_posture: 0.0,
                     orbital_velocity: 0.0,
+                    lead_knee: 0.0,
                 },
             },
             constraints: ConstraintSettings {
@@ -656,7 +664,7 @@ impl MpcConfig {
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
         // (field, value, lowest, highest, unit), checked in this order.
         #[rustfmt::skip]
-        let ranges: [(&str, f64, f64, f64, &str); 52] = [
+        let ranges: [(&str, f64, f64, f64, &str); 53] = [
             ("mpc.internal_step_s", m.internal_step_s, 1e-4, 0.05, "s"),
             ("mpc.control_window_s", m.control_window_s, m.internal_step_s, 0.2, "s"),
             ("mpc.basis_functions", m.basis_functions as f64, 4.0, 40.0, ""),
@@ -692,6 +700,7 @@ impl MpcConfig {
             ("costs.single_support.foot_placement_max", s.foot_placement_max, -1.0, 2.0, ""),
             ("costs.double_support.forward_velocity", d.forward_velocity, 0.0, 1e9, ""),
             ("costs.double_support.orbital_velocity", d.orbital_velocity, 0.0, 1e9, ""),
+            ("costs.double_support.lead_knee", d.lead_knee, 0.0, 1e9, ""),
             ("costs.double_support.upward_velocity", d.upward_velocity, 0.0, 1e9, ""),
             ("costs.double_support.effort", d.effort, 0.0, 1e9, ""),
             ("costs.double_support.com_work", d.com_work, 0.0, 1e9, ""),

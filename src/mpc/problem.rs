@@ -83,6 +83,9 @@ pub struct PeriodSetup {
     /// Hip, knee and ankle angles (model, rad) of the moving leg (DS: the lag leg; SS: the
     /// swing leg) at the period's event in normal gait: the end-posture target.
     pub end_posture: [f64; 3],
+    /// Hip, knee and ankle angles (model, rad) of the leading leg at toe-off in normal gait
+    /// (double support's `lead_knee` target; unused in single support).
+    pub lead_toe_off_posture: [f64; 3],
 }
 
 /// A contact change inside the horizon, at a time that is a decision variable.
@@ -1232,6 +1235,21 @@ impl<'a> MpcProblem<'a> {
                 };
                 least_squares(posture_w, &r, &mut objective, &mut gradient, &mut hessian);
             }
+        }
+        // ---- the lead knee at toe-off (weight acceptance within normal gait's flexion) ----
+        if setup.kind == PeriodKind::DoubleSupport && weights.double_support.lead_knee > 0.0 {
+            let i = coordinate_of_joint(joint_index(JointKind::Knee, setup.lead));
+            let r = Row {
+                value: self.rollout.states[last][i] - setup.lead_toe_off_posture[1],
+                gradient: self.state_gradient(last, i, derivatives),
+            };
+            least_squares(
+                weights.double_support.lead_knee,
+                &r,
+                &mut objective,
+                &mut gradient,
+                &mut hessian,
+            );
         }
         // ---- effort and fatigue: Σ over the intervals [t_k, t_{k+1}] within a segment ----
         if effort_w > 0.0 || fatigue_w > 0.0 {
