@@ -32,7 +32,7 @@ pub use problem::{MpcProblem, PeriodKind, PeriodSetup, PlanDiagnostics, Terminal
 use crate::basis::{
     BSplineBasis, BSplineKnots, LaguerreBasis, LaguerreInterpolation, TorqueBasis, refit,
 };
-use crate::contact::NP;
+use crate::contact::{NP, foot_of_point, foot_of_side};
 use crate::internal::{InternalModel, State, join};
 use crate::model::NQ;
 use crate::model::eom::Topology;
@@ -419,14 +419,13 @@ impl<'a> PeriodController<'a> {
                     for (time, foot, event) in new_events {
                         let ended = match self.setup.kind {
                             PeriodKind::DoubleSupport => {
-                                foot == crate::contact::foot_of_side(swing_or_lag)
-                                    && event == FootEvent::ToeOff
+                                foot == foot_of_side(swing_or_lag) && event == FootEvent::ToeOff
                             }
                             // A swing foot that touches down behind the stance heel scuffs the
                             // ground early in swing: not a heel strike (the plant carries the
                             // contact; the period goes on).
                             PeriodKind::SingleSupport => {
-                                foot == crate::contact::foot_of_side(swing_or_lag)
+                                foot == foot_of_side(swing_or_lag)
                                     && event == FootEvent::HeelStrike
                                     && self.swing_heel_ahead(state)
                             }
@@ -435,7 +434,7 @@ impl<'a> PeriodController<'a> {
                             let point = all_events
                                 .iter()
                                 .rev()
-                                .find(|e| crate::contact::foot_of_point(e.point) == foot)
+                                .find(|e| foot_of_point(e.point) == foot)
                                 .map(|e| e.point)
                                 .unwrap_or(0);
                             return self.finish(
