@@ -308,14 +308,18 @@ pub struct DoubleSupportCosts {
     /// heel (its orbital energy E_orbit = ½ẋ² − g/(2z)·d², Kajita et al. 2001, IEEE/RSJ IROS
     /// "The 3D linear inverted pendulum mode"). Unlike `forward_velocity` it asks for more
     /// speed the further the COM is behind the new stance heel at toe-off, which the single
-    /// support must then vault. Not in the thesis; 0 (off) by default.
+    /// support must then vault. Not in the thesis; 0 (off) by default: 1e2 completed 9, 18,
+    /// 14, 14 of the strides study's 30 strides per input against the default's 19, 19,
+    /// 21, 16 (docs/mpc.md).
     #[serde(default)]
     pub orbital_velocity: f64,
     /// (lead knee − normal gait's)² at toe-off (1/rad²), the target the normative knee at
     /// the double-support fraction of the leading leg's cycle (Winter: about 15° of flexion
     /// at 10 % GC): limits the weight-acceptance flexion of the new stance knee, which
     /// otherwise lowers the COM in double support (cheaply, for the velocity targets) and
-    /// leaves the single support to lift it again. Not in the thesis; 0 (off) by default.
+    /// leaves the single support to lift it again. Not in the thesis; 0 (off) by default: 1e2
+    /// completed 19, 13, 18, 18 of the strides study's 30 strides per input against the
+    /// default's 19, 19, 21, 16 (docs/mpc.md).
     #[serde(default)]
     pub lead_knee: f64,
 }
