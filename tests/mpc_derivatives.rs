@@ -61,6 +61,19 @@ fn double_support_derivatives_with_the_orbital_velocity() {
     assert!(error < 1e-6, "{error:e}: {at}");
 }
 
+/// Double support with the lead knee on the stance-knee PD (`swing_leg_stance_knee_pd`): the
+/// PD torque's state derivative enters the prediction's sensitivities.
+#[test]
+fn double_support_derivatives_with_the_lead_knee_on_pd() {
+    let mut config = MpcConfig::default_preset();
+    config.mpc.initial_guess_normal_moments = false;
+    config.mpc.double_support_joints = gaitmpc::mpc::DoubleSupportJoints::SwingLegStanceKneePd;
+    let prepared = prepared(config);
+    let (error, at) = worst_error(&prepared, 0, &prepared.initial);
+    eprintln!("double support, lead knee on PD: worst relative error {error:.2e} ({at})");
+    assert!(error < 1e-6, "{error:e}: {at}");
+}
+
 /// Double support with the lead-knee target on.
 #[test]
 fn double_support_derivatives_with_the_lead_knee_target() {

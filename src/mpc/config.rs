@@ -36,6 +36,10 @@ pub enum DoubleSupportJoints {
     /// The lag (next swing) leg's hip, knee and ankle and the lead knee and ankle; PD on the
     /// lead hip.
     SwingLeg,
+    /// As `swing_leg`, but the lead knee on the stance-knee PD of single support (`[pd]
+    /// knee_*`) instead of the MPC: the leg that takes the weight is held as it will be in
+    /// single support, and its fold is not a cheap way (effort only) to the toe-off targets.
+    SwingLegStanceKneePd,
 }
 
 /// How double support ends (thesis 4.2).

@@ -108,15 +108,7 @@ impl JointRoles {
                         share: 1.0,
                     },
                 },
-                PdJoint {
-                    joint: joint_index(JointKind::Knee, stance),
-                    law: PdLaw::Angle {
-                        kp: pd.knee_kp_nm_per_rad,
-                        kd: pd.knee_kd_nms_per_rad,
-                        // Clinical knee flexion is the negative model knee angle.
-                        target: -pd.knee_flexion_target_deg.to_radians(),
-                    },
-                },
+                stance_knee_pd(stance, pd),
             ],
         }
     }
@@ -146,25 +138,41 @@ impl JointRoles {
         pd: &crate::mpc::PdSettings,
         split: crate::mpc::config::DoubleSupportJoints,
     ) -> Self {
+        use crate::mpc::config::DoubleSupportJoints;
         let lag = other(lead);
-        if split == crate::mpc::config::DoubleSupportJoints::SwingLeg {
-            return JointRoles {
-                mpc: vec![
-                    joint_index(JointKind::Ankle, lead),
-                    joint_index(JointKind::Knee, lead),
-                    joint_index(JointKind::Hip, lag),
-                    joint_index(JointKind::Knee, lag),
-                    joint_index(JointKind::Ankle, lag),
-                ],
-                pd: vec![PdJoint {
-                    joint: joint_index(JointKind::Hip, lead),
-                    law: PdLaw::HatUpright {
-                        kp: pd.hat_kp_nm_per_rad,
-                        kd: pd.hat_kd_nms_per_rad,
-                        target: pd.hat_target_deg.to_radians(),
-                        share: 1.0,
-                    },
-                }],
+        if split != DoubleSupportJoints::Thesis {
+            let lead_hip = PdJoint {
+                joint: joint_index(JointKind::Hip, lead),
+                law: PdLaw::HatUpright {
+                    kp: pd.hat_kp_nm_per_rad,
+                    kd: pd.hat_kd_nms_per_rad,
+                    target: pd.hat_target_deg.to_radians(),
+                    share: 1.0,
+                },
+            };
+            let lag_leg = [
+                joint_index(JointKind::Hip, lag),
+                joint_index(JointKind::Knee, lag),
+                joint_index(JointKind::Ankle, lag),
+            ];
+            return if split == DoubleSupportJoints::SwingLeg {
+                JointRoles {
+                    mpc: [
+                        joint_index(JointKind::Ankle, lead),
+                        joint_index(JointKind::Knee, lead),
+                    ]
+                    .into_iter()
+                    .chain(lag_leg)
+                    .collect(),
+                    pd: vec![lead_hip],
+                }
+            } else {
+                JointRoles {
+                    mpc: std::iter::once(joint_index(JointKind::Ankle, lead))
+                        .chain(lag_leg)
+                        .collect(),
+                    pd: vec![lead_hip, stance_knee_pd(lead, pd)],
+                }
             };
         }
         let hat = |side| PdJoint {
@@ -185,6 +193,20 @@ impl JointRoles {
             ],
             pd: vec![hat(lead), hat(lag)],
         }
+    }
+}
+
+/// The stance knee's PD (`[pd] knee_*`): τ = −K·(knee − target) − D·knee rate, the target
+/// the clinical flexion `knee_flexion_target_deg` (model angle negative).
+fn stance_knee_pd(side: Side, pd: &crate::mpc::PdSettings) -> PdJoint {
+    PdJoint {
+        joint: joint_index(JointKind::Knee, side),
+        law: PdLaw::Angle {
+            kp: pd.knee_kp_nm_per_rad,
+            kd: pd.knee_kd_nms_per_rad,
+            // Clinical knee flexion is the negative model knee angle.
+            target: -pd.knee_flexion_target_deg.to_radians(),
+        },
     }
 }
 
@@ -431,6 +453,44 @@ impl TorqueCommand for LawCommand<'_> {
 mod tests {
     use super::*;
     use crate::basis::{BSplineBasis, BSplineKnots};
+
+    /// Every double-support split drives or holds each of the six joints exactly once; the
+    /// stance-knee split moves the lead knee from the MPC to the single-support knee PD and
+    /// leaves the rest as the swing-leg split has it.
+    #[test]
+    fn double_support_splits_cover_every_joint_once() {
+        use crate::mpc::config::DoubleSupportJoints as Split;
+        let pd = crate::mpc::MpcConfig::default_preset().pd;
+        for lead in [Side::Left, Side::Right] {
+            for split in [Split::Thesis, Split::SwingLeg, Split::SwingLegStanceKneePd] {
+                let roles = JointRoles::double_support(lead, &pd, split);
+                let mut joints: Vec<usize> = roles
+                    .mpc
+                    .iter()
+                    .copied()
+                    .chain(roles.pd.iter().map(|p| p.joint))
+                    .collect();
+                joints.sort_unstable();
+                assert_eq!(joints, (0..NJ).collect::<Vec<_>>(), "{split:?}, {lead:?}");
+            }
+            let swing_leg = JointRoles::double_support(lead, &pd, Split::SwingLeg);
+            let knee_pd = JointRoles::double_support(lead, &pd, Split::SwingLegStanceKneePd);
+            let lead_knee = joint_index(JointKind::Knee, lead);
+            let without: Vec<usize> = swing_leg
+                .mpc
+                .iter()
+                .copied()
+                .filter(|&j| j != lead_knee)
+                .collect();
+            assert_eq!(knee_pd.mpc, without);
+            let stance = JointRoles::single_support(lead, &pd);
+            let stance_knee = stance.pd.iter().find(|p| p.joint == lead_knee);
+            assert_eq!(
+                knee_pd.pd.iter().find(|p| p.joint == lead_knee),
+                stance_knee
+            );
+        }
+    }
 
     fn path() -> PlannedPath {
         let state = |value: f64| std::array::from_fn(|i| value + i as f64);
