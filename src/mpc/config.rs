@@ -39,6 +39,8 @@ pub enum DoubleSupportJoints {
     /// As `swing_leg`, but the lead knee on the stance-knee PD of single support (`[pd]
     /// knee_*`) instead of the MPC: the leg that takes the weight is held as it will be in
     /// single support, and its fold is not a cheap way (effort only) to the toe-off targets.
+    /// Measured with `gait study strides`: 24, 6, 5, 21 strides of 30 per input against the
+    /// `swing_leg` default's 19, 19, 21, 16 (docs/mpc.md).
     SwingLegStanceKneePd,
 }
 
