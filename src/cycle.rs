@@ -50,7 +50,8 @@ pub fn normative_posture(bands: &AngleBands, clinical: &ClinicalOptions, percent
 impl GaitTargets {
     /// Targets for a step length (m) and speed (m/s): the upward velocity and the event
     /// postures from the normative curves (toe-off at 50 % + the double-support fraction of
-    /// the leg's cycle, heel strike at 0 %).
+    /// the leg's cycle, heel strike at 0 %, the leading leg at the other's toe-off at the
+    /// double-support fraction).
     pub fn new(
         plant: &Plant,
         bands: &AngleBands,

@@ -49,7 +49,10 @@ fn double_support_derivatives_match_finite_differences() {
 }
 
 /// Double support with the orbital-velocity target on (its gradient combines the COM's
-/// position, height and velocity Jacobians with the lead heel's).
+/// position, height and velocity Jacobians with the lead heel's). The lead heel is pinned in
+/// double support, so its Jacobian's term is about zero here and this test cannot see it
+/// (deleting it passes); the COM's terms it does see (a flipped sign of the height term
+/// fails at 2.7e-4).
 #[test]
 fn double_support_derivatives_with_the_orbital_velocity() {
     let mut config = MpcConfig::default_preset();

@@ -272,7 +272,7 @@ pub struct SingleSupportCosts {
     /// initial state (0.2–0.4 step lengths) and the steady ones are not pulled. Default 0
     /// (off). Measured with `gait study strides` (four inputs, 30 strides each): 1e6 beyond
     /// 0.40 L completed 24, 18, 20, 19 strides against the default's 19, 19, 21, 16 but
-    /// only 19 of the 24 first cycles; beyond 0.45 L 16, 14, 7, 19 (docs/mpc.md).
+    /// only 19 of the 24 first cycles within every bound; beyond 0.45 L 16, 14, 7, 19 (docs/mpc.md).
     #[serde(default)]
     pub foot_placement: f64,
     /// The largest swing-heel lead over the COM at heel strike before `foot_placement`
@@ -320,12 +320,13 @@ pub struct DoubleSupportCosts {
     #[serde(default)]
     pub orbital_velocity: f64,
     /// (lead knee − normal gait's)² at toe-off (1/rad²), the target the normative knee at
-    /// the double-support fraction of the leading leg's cycle (Winter: about 15° of flexion
-    /// at 10 % GC): limits the weight-acceptance flexion of the new stance knee, which
+    /// the double-support fraction of the leading leg's cycle (Winter: about 20° of flexion
+    /// at 10 % GC; 19.8° for Subject 2): limits the weight-acceptance flexion of the new stance knee, which
     /// otherwise lowers the COM in double support (cheaply, for the velocity targets) and
     /// leaves the single support to lift it again. Not in the thesis; 0 (off) by default: 1e2
     /// completed 19, 13, 18, 18 of the strides study's 30 strides per input against the
-    /// default's 19, 19, 21, 16 (docs/mpc.md).
+    /// default's 19, 19, 21, 16 (docs/mpc.md). Under the `swing_leg_stance_knee_pd` split the
+    /// lead knee is on PD, and this target acts only through the other joints.
     #[serde(default)]
     pub lead_knee: f64,
 }
@@ -893,6 +894,30 @@ mod tests {
             let c = MpcConfig::parse("test.toml", &text).unwrap();
             assert_eq!(c, MpcConfig::preset(name).unwrap());
         }
+    }
+
+    /// The optional upward-velocity target: absent is `None` (resolved from normal gait),
+    /// 0 (integer or float) is `Some(0)`, and the resolved value round-trips through the
+    /// run folder's config.toml.
+    #[test]
+    fn the_upward_velocity_target_is_optional() {
+        let parse = |targets: &str| {
+            MpcConfig::parse("t.toml", &format!("configuration = \"default\"\n{targets}"))
+        };
+        assert_eq!(parse("").unwrap().targets.upward_velocity_mps, None);
+        for zero in ["0", "0.0"] {
+            let text = format!("[targets]\nupward_velocity_mps = {zero}\n");
+            assert_eq!(parse(&text).unwrap().targets.upward_velocity_mps, Some(0.0));
+        }
+        let error = parse("[targets]\nupward_velocity_mps = 2.0\n").unwrap_err();
+        assert!(
+            error.to_string().contains("targets.upward_velocity_mps"),
+            "{error}"
+        );
+        let mut resolved = MpcConfig::default_preset();
+        resolved.targets.upward_velocity_mps = Some(-0.0086);
+        let text = toml::to_string(&resolved).unwrap();
+        assert_eq!(MpcConfig::parse("config.toml", &text).unwrap(), resolved);
     }
 
     #[test]

@@ -5,10 +5,12 @@
 //!
 //! * an MPC joint: `τ_j = base_j(t) + Σᵢ c_{j,i} φᵢ(t)` (base optional);
 //! * a PD joint holding the HAT upright through a hip: `τ = s·(K_h·(θ_hat − θ_ref) + D_h·θ̇_hat)`,
-//!   with share s of the HAT torque (1 in single support, ½ per hip in double support); the
+//!   with share s of the HAT torque (1 through one hip, ½ per hip under the thesis's
+//!   double-support split); the
 //!   torque acts on the thigh and its reaction `−τ` on the HAT, so a backward lean (θ_hat > 0)
 //!   is corrected by a positive hip torque;
-//! * a PD joint holding an angle: `τ = −K·(θ − θ_ref) − D·θ̇` (the stance knee in single support).
+//! * a PD joint holding an angle: `τ = −K·(θ − θ_ref) − D·θ̇` (the stance knee in single support,
+//!   and the lead knee in double support under `swing_leg_stance_knee_pd`).
 
 use crate::actuation::{JointVector, NJ, coordinate_of_joint};
 use crate::basis::{PolynomialFit, TorqueBasis};
@@ -132,7 +134,9 @@ impl JointRoles {
     /// and ankles, PD on both hips sharing the HAT-upright torque. The `swing_leg` split drives
     /// the whole lag leg (hip, knee, ankle: the leg about to swing, as in single support) and the
     /// lead knee and ankle by MPC, and holds the HAT upright through the lead hip alone, so
-    /// that pre-swing hip flexion, which starts the swing in normal gait, is available.
+    /// that pre-swing hip flexion, which starts the swing in normal gait, is available. The
+    /// `swing_leg_stance_knee_pd` split is `swing_leg` with the lead knee on single support's
+    /// stance-knee PD instead of the MPC.
     pub fn double_support(
         lead: Side,
         pd: &crate::mpc::PdSettings,
@@ -140,58 +144,40 @@ impl JointRoles {
     ) -> Self {
         use crate::mpc::config::DoubleSupportJoints;
         let lag = other(lead);
-        if split != DoubleSupportJoints::Thesis {
-            let lead_hip = PdJoint {
-                joint: joint_index(JointKind::Hip, lead),
-                law: PdLaw::HatUpright {
-                    kp: pd.hat_kp_nm_per_rad,
-                    kd: pd.hat_kd_nms_per_rad,
-                    target: pd.hat_target_deg.to_radians(),
-                    share: 1.0,
-                },
-            };
-            let lag_leg = [
-                joint_index(JointKind::Hip, lag),
-                joint_index(JointKind::Knee, lag),
-                joint_index(JointKind::Ankle, lag),
-            ];
-            return if split == DoubleSupportJoints::SwingLeg {
-                JointRoles {
-                    mpc: [
-                        joint_index(JointKind::Ankle, lead),
-                        joint_index(JointKind::Knee, lead),
-                    ]
-                    .into_iter()
-                    .chain(lag_leg)
-                    .collect(),
-                    pd: vec![lead_hip],
-                }
-            } else {
-                JointRoles {
-                    mpc: std::iter::once(joint_index(JointKind::Ankle, lead))
-                        .chain(lag_leg)
-                        .collect(),
-                    pd: vec![lead_hip, stance_knee_pd(lead, pd)],
-                }
-            };
-        }
-        let hat = |side| PdJoint {
+        let hat = |side, share| PdJoint {
             joint: joint_index(JointKind::Hip, side),
             law: PdLaw::HatUpright {
                 kp: pd.hat_kp_nm_per_rad,
                 kd: pd.hat_kd_nms_per_rad,
                 target: pd.hat_target_deg.to_radians(),
-                share: 0.5,
+                share,
             },
         };
-        JointRoles {
-            mpc: vec![
-                joint_index(JointKind::Ankle, lead),
-                joint_index(JointKind::Knee, lead),
-                joint_index(JointKind::Ankle, lag),
-                joint_index(JointKind::Knee, lag),
-            ],
-            pd: vec![hat(lead), hat(lag)],
+        let lag_leg = [
+            joint_index(JointKind::Hip, lag),
+            joint_index(JointKind::Knee, lag),
+            joint_index(JointKind::Ankle, lag),
+        ];
+        let lead_ankle = joint_index(JointKind::Ankle, lead);
+        let lead_knee = joint_index(JointKind::Knee, lead);
+        match split {
+            DoubleSupportJoints::Thesis => JointRoles {
+                mpc: vec![
+                    lead_ankle,
+                    lead_knee,
+                    joint_index(JointKind::Ankle, lag),
+                    joint_index(JointKind::Knee, lag),
+                ],
+                pd: vec![hat(lead, 0.5), hat(lag, 0.5)],
+            },
+            DoubleSupportJoints::SwingLeg => JointRoles {
+                mpc: [lead_ankle, lead_knee].into_iter().chain(lag_leg).collect(),
+                pd: vec![hat(lead, 1.0)],
+            },
+            DoubleSupportJoints::SwingLegStanceKneePd => JointRoles {
+                mpc: std::iter::once(lead_ankle).chain(lag_leg).collect(),
+                pd: vec![hat(lead, 1.0), stance_knee_pd(lead, pd)],
+            },
         }
     }
 }
@@ -484,10 +470,14 @@ mod tests {
                 .collect();
             assert_eq!(knee_pd.mpc, without);
             let stance = JointRoles::single_support(lead, &pd);
-            let stance_knee = stance.pd.iter().find(|p| p.joint == lead_knee);
+            let stance_knee = stance
+                .pd
+                .iter()
+                .find(|p| p.joint == lead_knee)
+                .expect("single support holds the stance knee by PD");
             assert_eq!(
                 knee_pd.pd.iter().find(|p| p.joint == lead_knee),
-                stance_knee
+                Some(stance_knee)
             );
         }
     }

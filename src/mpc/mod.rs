@@ -32,7 +32,7 @@ pub use problem::{MpcProblem, PeriodKind, PeriodSetup, PlanDiagnostics, Terminal
 use crate::basis::{
     BSplineBasis, BSplineKnots, LaguerreBasis, LaguerreInterpolation, TorqueBasis, refit,
 };
-use crate::contact::{NP, foot_of_point, foot_of_side};
+use crate::contact::{NP, foot_of_point, foot_of_side, heel_point};
 use crate::internal::{InternalModel, State, join};
 use crate::model::NQ;
 use crate::model::eom::Topology;
@@ -470,10 +470,8 @@ impl<'a> PeriodController<'a> {
 
     /// Whether the swing heel is ahead of the stance heel (single support).
     fn swing_heel_ahead(&self, state: &PlantState) -> bool {
-        let (stance_heel, swing_heel) = match self.setup.lead {
-            Side::Right => (0, 2),
-            Side::Left => (2, 0),
-        };
+        let stance_heel = heel_point(self.setup.lead);
+        let swing_heel = heel_point(law::other(self.setup.lead));
         let positions = self.plant.contact_positions(&state.q);
         positions[swing_heel][0] > positions[stance_heel][0]
     }

@@ -29,7 +29,7 @@
 //! * joint angles within their normal ranges and MPC-joint torques within their limits.
 
 use crate::actuation::{JointVector, NJ, coordinate_of_joint};
-use crate::contact::{heel_point as heel, toe_point as toe};
+use crate::contact::{heel_point, toe_point};
 use crate::internal::{InternalModel, NX, State};
 use crate::model::{NQ, eom};
 use crate::mpc::config::{MpcConfig, ToeOffRule, VelocityReference};
@@ -566,7 +566,7 @@ impl<'a> MpcProblem<'a> {
                 let swing = swing.expect("single support has a swing foot");
                 eq.push(RowSpec::HeightAt {
                     node: last,
-                    point: heel(swing),
+                    point: heel_point(swing),
                 });
                 if c.step_length_equality {
                     eq.push(RowSpec::StepLength { node: last });
@@ -582,21 +582,21 @@ impl<'a> MpcProblem<'a> {
                 let v = c.heel_strike_speed_mps;
                 ineq.push(RowSpec::VelocityBound {
                     node: last,
-                    point: heel(swing),
+                    point: heel_point(swing),
                     axis: 1,
                     sign: -1.0,
                     bound: v,
                 });
                 ineq.push(RowSpec::VelocityBound {
                     node: last,
-                    point: heel(swing),
+                    point: heel_point(swing),
                     axis: 0,
                     sign: 1.0,
                     bound: v,
                 });
                 ineq.push(RowSpec::VelocityBound {
                     node: last,
-                    point: heel(swing),
+                    point: heel_point(swing),
                     axis: 0,
                     sign: -1.0,
                     bound: v,
@@ -604,7 +604,7 @@ impl<'a> MpcProblem<'a> {
             }
             PeriodKind::DoubleSupport => {
                 let lag = unloading_foot.expect("double support has a lag foot");
-                let rows: Vec<usize> = [heel(lag), toe(lag)]
+                let rows: Vec<usize> = [heel_point(lag), toe_point(lag)]
                     .iter()
                     .filter_map(|&p| pinned(final_topology, p, 1))
                     .collect();
@@ -614,11 +614,11 @@ impl<'a> MpcProblem<'a> {
                     target: 0.0,
                 });
                 if c.toe_off_rule == ToeOffRule::LagToeUnloadedLeadToeDown
-                    && pinned(final_topology, toe(setup.lead), 1).is_none()
+                    && pinned(final_topology, toe_point(setup.lead), 1).is_none()
                 {
                     eq.push(RowSpec::HeightAt {
                         node: last,
-                        point: toe(setup.lead),
+                        point: toe_point(setup.lead),
                     });
                 }
             }
@@ -663,7 +663,7 @@ impl<'a> MpcProblem<'a> {
                         continue;
                     }
                     let clearance = match swing {
-                        Some(s) if s == side => Some(point == heel(s)),
+                        Some(s) if s == side => Some(point == heel_point(s)),
                         _ => None,
                     };
                     // At heel strike the heel's height is an equality; the toe stays up by
@@ -673,7 +673,7 @@ impl<'a> MpcProblem<'a> {
                     }
                     if c.soft_stance_heel
                         && setup.kind == PeriodKind::SingleSupport
-                        && point == heel(setup.lead)
+                        && point == heel_point(setup.lead)
                     {
                         ineq.push(RowSpec::StanceHeelAbove { node: k, point });
                         continue;
@@ -685,7 +685,7 @@ impl<'a> MpcProblem<'a> {
                     });
                 }
                 for foot_side in [Side::Right, Side::Left] {
-                    let points = [heel(foot_side), toe(foot_side)];
+                    let points = [heel_point(foot_side), toe_point(foot_side)];
                     let y_rows: Vec<usize> = points
                         .iter()
                         .filter_map(|&p| pinned(topology, p, 1))
@@ -697,7 +697,7 @@ impl<'a> MpcProblem<'a> {
                         PeriodKind::SingleSupport => setup.lead,
                         PeriodKind::DoubleSupport => other(setup.lead),
                     };
-                    let heel_unloads = matches!(self.switch, Some(Switch::HeelOff(p)) if p == heel(foot_side))
+                    let heel_unloads = matches!(self.switch, Some(Switch::HeelOff(p)) if p == heel_point(foot_side))
                         && foot_side == rolling
                         && k <= segments[0].0 + segments[0].1;
                     for &p in &points {
@@ -705,7 +705,7 @@ impl<'a> MpcProblem<'a> {
                             continue;
                         };
                         let unloading = Some(foot_side) == unloading_foot
-                            || (heel_unloads && p == heel(foot_side));
+                            || (heel_unloads && p == heel_point(foot_side));
                         let lower = if unloading { 0.0 } else { c.min_normal_force_n };
                         ineq.push(RowSpec::ForceBelow {
                             node: k,
@@ -741,7 +741,7 @@ impl<'a> MpcProblem<'a> {
                     .find(|s| s.0 <= k)
                     .expect("a segment")
                     .2;
-                [heel(lag), toe(lag)]
+                [heel_point(lag), toe_point(lag)]
                     .iter()
                     .filter_map(|&p| pinned(topology, p, 1))
                     .collect()
@@ -817,8 +817,8 @@ impl<'a> MpcProblem<'a> {
             let swing = other(self.setup.lead);
             let end_points = self.points(last);
             let (points, jac) = &end_points;
-            let gx = self.q_gradient(last, &jac[2 * heel(swing)], true);
-            let gy = self.q_gradient(last, &jac[2 * heel(swing) + 1], true);
+            let gx = self.q_gradient(last, &jac[2 * heel_point(swing)], true);
+            let gy = self.q_gradient(last, &jac[2 * heel_point(swing) + 1], true);
             let m = nalgebra::DMatrix::from_fn(
                 2,
                 nz,
@@ -827,7 +827,7 @@ impl<'a> MpcProblem<'a> {
             let singular = m.singular_values();
             TerminalDiagnostics {
                 step_length_m: self.heel_gap(last, &end_points, false).value,
-                heel_height_m: points[heel(swing)][1] - self.setup.ground_y,
+                heel_height_m: points[heel_point(swing)][1] - self.setup.ground_y,
                 sensitivity_singular_values: [
                     singular[0].max(singular[1]),
                     singular[0].min(singular[1]),
@@ -962,13 +962,13 @@ impl<'a> MpcProblem<'a> {
     fn heel_gap(&self, k: usize, points: &PointCache, derivatives: bool) -> Row {
         let swing = other(self.setup.lead);
         let (p, j) = points;
-        let mut gradient = self.q_gradient(k, &j[2 * heel(swing)], derivatives);
+        let mut gradient = self.q_gradient(k, &j[2 * heel_point(swing)], derivatives);
         if derivatives {
-            let stance = self.q_gradient(k, &j[2 * heel(self.setup.lead)], derivatives);
+            let stance = self.q_gradient(k, &j[2 * heel_point(self.setup.lead)], derivatives);
             gradient.iter_mut().zip(&stance).for_each(|(g, s)| *g -= s);
         }
         Row {
-            value: p[heel(swing)][0] - p[heel(self.setup.lead)][0],
+            value: p[heel_point(swing)][0] - p[heel_point(self.setup.lead)][0],
             gradient,
         }
     }
@@ -979,12 +979,12 @@ impl<'a> MpcProblem<'a> {
         let swing = other(self.setup.lead);
         let (p, j) = points;
         let (com, _, com_jacobian, _) = self.com_kinematics(k);
-        let mut relative = j[2 * heel(swing)];
+        let mut relative = j[2 * heel_point(swing)];
         for (r, c) in relative.iter_mut().zip(&com_jacobian[0]) {
             *r -= c;
         }
         Row {
-            value: p[heel(swing)][0] - com[0],
+            value: p[heel_point(swing)][0] - com[0],
             gradient: self.q_gradient(k, &relative, derivatives),
         }
     }
@@ -1000,7 +1000,7 @@ impl<'a> MpcProblem<'a> {
         let speed = self.setup.forward_velocity;
         let gravity = self.models[0].model().params.gravity;
         let (p, j) = points;
-        let pivot = heel(self.setup.lead);
+        let pivot = heel_point(self.setup.lead);
         let (com, com_velocity, com_jacobian, dcom_velocity) = self.com_kinematics(k);
         let behind = com[0] - p[pivot][0];
         let height = com[1] - self.setup.ground_y;

@@ -25,7 +25,7 @@ use crate::mpc::{
 };
 use crate::plant::{PlantSample, PlantState};
 use crate::run::{self, Inputs, Prepared};
-use crate::subject::{AngleSource, InputError, Side, normative};
+use crate::subject::{AngleSource, InputError, normative};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -203,7 +203,8 @@ pub const TABLE_4_1: [[f64; 2]; 20] = [
 pub const TABLE_4_1_STEP_SPEED: (f64, f64) = (0.7345, 1.3854);
 
 /// The strides study's inputs: offsets (m/s) added to each case's resolved double-support
-/// upward-velocity target (`[targets] upward_velocity_mps`, from normal gait). With its
+/// upward-velocity target (`[targets] upward_velocity_mps`: from normal gait unless the
+/// base configuration gives it, then that value). With its
 /// weight (1e3) a 1e-6 m/s offset changes the objective by about 1e-9 of its size, far
 /// below anything a user could mean: the spread of the results over these inputs is the
 /// closed loop's own sensitivity, the uncertainty of any one run's stride count.
@@ -544,10 +545,8 @@ pub fn run_case(case: &Case) -> CaseOutcome {
         .map(|period| {
             let q: [f64; 9] = std::array::from_fn(|i| period.end_state[i]);
             let points = p.plant.contact_positions(&q);
-            let (stance, swing) = match period.lead {
-                Side::Left => (2, 0),
-                Side::Right => (0, 2),
-            };
+            let stance = crate::contact::heel_point(period.lead);
+            let swing = crate::contact::heel_point(crate::mpc::law::other(period.lead));
             let step = points[swing][0] - points[stance][0];
             let target = p.targets.step_length_m;
             let heel_strike = matches!(period.end, PeriodEnd::Event { .. });
