@@ -37,13 +37,20 @@ fn worst_error(prepared: &run::Prepared, period: usize, state: &PlantState) -> (
     worst
 }
 
+/// Worst relative error of the first double support (from left heel strike) at perturbations
+/// of zero coefficients, with `adjust` applied to the default configuration.
+fn double_support_error(adjust: impl FnOnce(&mut MpcConfig)) -> (f64, String) {
+    let mut config = MpcConfig::default_preset();
+    config.mpc.initial_guess_normal_moments = false;
+    adjust(&mut config);
+    let prepared = prepared(config);
+    worst_error(&prepared, 0, &prepared.initial)
+}
+
 /// Double support at perturbations of zero coefficients.
 #[test]
 fn double_support_derivatives_match_finite_differences() {
-    let mut config = MpcConfig::default_preset();
-    config.mpc.initial_guess_normal_moments = false;
-    let prepared = prepared(config);
-    let (error, at) = worst_error(&prepared, 0, &prepared.initial);
+    let (error, at) = double_support_error(|_| {});
     eprintln!("double support: worst relative error {error:.2e} ({at})");
     assert!(error < 1e-6, "{error:e}: {at}");
 }
@@ -55,11 +62,7 @@ fn double_support_derivatives_match_finite_differences() {
 /// fails at 2.7e-4).
 #[test]
 fn double_support_derivatives_with_the_orbital_velocity() {
-    let mut config = MpcConfig::default_preset();
-    config.mpc.initial_guess_normal_moments = false;
-    config.costs.double_support.orbital_velocity = 1e3;
-    let prepared = prepared(config);
-    let (error, at) = worst_error(&prepared, 0, &prepared.initial);
+    let (error, at) = double_support_error(|c| c.costs.double_support.orbital_velocity = 1e3);
     eprintln!("double support, orbital velocity: worst relative error {error:.2e} ({at})");
     assert!(error < 1e-6, "{error:e}: {at}");
 }
@@ -68,11 +71,9 @@ fn double_support_derivatives_with_the_orbital_velocity() {
 /// PD torque's state derivative enters the prediction's sensitivities.
 #[test]
 fn double_support_derivatives_with_the_lead_knee_on_pd() {
-    let mut config = MpcConfig::default_preset();
-    config.mpc.initial_guess_normal_moments = false;
-    config.mpc.double_support_joints = gaitmpc::mpc::DoubleSupportJoints::SwingLegStanceKneePd;
-    let prepared = prepared(config);
-    let (error, at) = worst_error(&prepared, 0, &prepared.initial);
+    let (error, at) = double_support_error(|c| {
+        c.mpc.double_support_joints = gaitmpc::mpc::DoubleSupportJoints::SwingLegStanceKneePd;
+    });
     eprintln!("double support, lead knee on PD: worst relative error {error:.2e} ({at})");
     assert!(error < 1e-6, "{error:e}: {at}");
 }
@@ -80,11 +81,7 @@ fn double_support_derivatives_with_the_lead_knee_on_pd() {
 /// Double support with the lead-knee target on.
 #[test]
 fn double_support_derivatives_with_the_lead_knee_target() {
-    let mut config = MpcConfig::default_preset();
-    config.mpc.initial_guess_normal_moments = false;
-    config.costs.double_support.lead_knee = 1e3;
-    let prepared = prepared(config);
-    let (error, at) = worst_error(&prepared, 0, &prepared.initial);
+    let (error, at) = double_support_error(|c| c.costs.double_support.lead_knee = 1e3);
     eprintln!("double support, lead knee: worst relative error {error:.2e} ({at})");
     assert!(error < 1e-6, "{error:e}: {at}");
 }
