@@ -99,6 +99,7 @@ pub struct SingleSupportOutcome {
 
 /// The outcome of one case.
 #[derive(Clone, Debug, Serialize)]
+#[cfg_attr(test, derive(Default))]
 pub struct CaseOutcome {
     /// Name.
     pub name: String,
@@ -138,10 +139,13 @@ pub struct CaseOutcome {
     pub stride_verdicts: Vec<bool>,
     /// The open-loop solve's statistics and plan diagnostics.
     pub open_loop: Option<(StepStats, Option<PlanDiagnostics>)>,
-    /// Joint angles (deg, model convention) of the first period at 101 evenly spaced times,
-    /// for comparing cases.
+    /// What `compared_angles` spans: `first_period`, or `first_stride` for a case of whole
+    /// strides that completed its first four periods.
+    pub compared_span: &'static str,
+    /// Joint angles (deg, model convention) over `compared_span` at 101 evenly spaced times,
+    /// for comparing cases (plots, RMS differences).
     #[serde(skip)]
-    pub first_period_angles: Vec<[f64; 6]>,
+    pub compared_angles: Vec<[f64; 6]>,
     /// Wall time (s).
     pub wall_time_s: f64,
 }
@@ -586,11 +590,27 @@ pub fn run_case(case: &Case) -> CaseOutcome {
     let end_pelvis_velocity_mps = first
         .map(|period| [period.end_state[9], period.end_state[10]])
         .unwrap_or([f64::NAN; 2]);
-    let first_period_angles = first
-        .map(|period| {
-            period_joint_angles(&outcome.result.samples, period.start_s, period.end.time())
-        })
-        .unwrap_or_default();
+    // Whole strides are compared over the first stride (when its four periods ran), anything
+    // else over its first period.
+    let periods = &outcome.result.periods;
+    let (compared_span, compared_angles) = match (case.settings.periods, periods.get(3)) {
+        (None, Some(fourth)) => (
+            "first_stride",
+            period_joint_angles(
+                &outcome.result.samples,
+                periods[0].start_s,
+                fourth.end.time(),
+            ),
+        ),
+        _ => (
+            "first_period",
+            first
+                .map(|period| {
+                    period_joint_angles(&outcome.result.samples, period.start_s, period.end.time())
+                })
+                .unwrap_or_default(),
+        ),
+    };
     let outcome_label = match (&single_support, first.map(|p| p.kind)) {
         (Some(ss), _) => {
             if outcome.status == run::RunStatus::Fell {
@@ -640,7 +660,8 @@ pub fn run_case(case: &Case) -> CaseOutcome {
         failures: outcome.result.periods.iter().map(|p| p.failures()).sum(),
         stride_verdicts: outcome.acceptance.iter().map(|a| a.within_bounds).collect(),
         open_loop: diagnostics,
-        first_period_angles,
+        compared_span,
+        compared_angles,
         wall_time_s,
     }
 }
@@ -691,10 +712,14 @@ pub fn run_cases(
     })
 }
 
-/// RMS difference (deg) of two cases' first-period joint angles.
+/// RMS difference (deg) of two cases' compared joint angles; NaN when they span different
+/// things (a first period against a first stride).
 pub fn trajectory_difference(a: &CaseOutcome, b: &CaseOutcome) -> f64 {
+    if a.compared_span != b.compared_span {
+        return f64::NAN;
+    }
     let (mut sum, mut n) = (0.0, 0usize);
-    for (x, y) in a.first_period_angles.iter().zip(&b.first_period_angles) {
+    for (x, y) in a.compared_angles.iter().zip(&b.compared_angles) {
         for j in 0..6 {
             let d = x[j] - y[j];
             if d.is_finite() {
@@ -898,7 +923,7 @@ fn fill(
     let json = serde_json::json!({
         "study": kind.name(),
         "cases": outcomes,
-        "first_period_rms_difference_deg": differences,
+        "rms_difference_deg": differences,
     });
     std::fs::write(
         dir.join("study.json"),
@@ -915,7 +940,8 @@ fn fill(
 
 /// The study's pictures (PNG and SVG): for `ic` the reachable region (flat / heel pivot) with
 /// the trials marked by outcome; for the others the right leg's hip, knee and ankle angles over
-/// the first period of up to ten cases (for `costs`, the first subject's double supports).
+/// the compared span of up to ten cases (the first stride for `strides`, the first period
+/// otherwise; for `costs`, the first subject's double supports).
 /// Returns the PNG names.
 fn write_plots(
     dir: &Path,
@@ -997,17 +1023,28 @@ fn write_plots(
                     .starts_with(outcomes[0].name.split('_').next().unwrap_or(""))
                     && o.name.contains("_ds1_")
         })
-        .filter(|o| !o.first_period_angles.is_empty())
+        .filter(|o| !o.compared_angles.is_empty())
+        .collect();
+    // One span per plot: the first stride where any case walked one, else the first period.
+    let span_key = if shown.iter().any(|o| o.compared_span == "first_stride") {
+        "first_stride"
+    } else {
+        "first_period"
+    };
+    let shown: Vec<&CaseOutcome> = shown
+        .into_iter()
+        .filter(|o| o.compared_span == span_key)
         .take(10)
         .collect();
     if shown.is_empty() {
         return Ok(written);
     }
+    let span = span_key.replace('_', " ");
     let percent: Vec<f64> = (0..=100).map(f64::from).collect();
     for (joint, name) in [(0usize, "hip"), (1, "knee"), (2, "ankle")] {
         let values: Vec<Vec<f64>> = shown
             .iter()
-            .map(|o| o.first_period_angles.iter().map(|a| a[joint]).collect())
+            .map(|o| o.compared_angles.iter().map(|a| a[joint]).collect())
             .collect();
         let series: Vec<(&str, &[f64])> = shown
             .iter()
@@ -1019,12 +1056,9 @@ fn write_plots(
             &plots.join(&stem),
             &percent,
             &series,
-            "% of the first period",
+            &format!("% of the {span}"),
             &format!("right {name} angle, model convention (deg)"),
-            &format!(
-                "Right {name} over the first period, by case ({})",
-                kind.name()
-            ),
+            &format!("Right {name} over the {span}, by case ({})", kind.name()),
         )
         .map_err(failed)?;
         written.push(format!("plots/{stem}.png"));
@@ -1343,6 +1377,22 @@ mod tests {
             period_joint_angles(&samples, 2.0, 3.0)
                 .iter()
                 .all(|a| a[1].is_nan())
+        );
+    }
+
+    /// Cases are compared only over the same span: a first stride against a first period
+    /// has no RMS difference; the same span gives the RMS over the joints and times.
+    #[test]
+    fn trajectory_differences_compare_like_spans() {
+        let case = |span: &'static str, knee: f64| CaseOutcome {
+            compared_span: span,
+            compared_angles: vec![[0.0, knee, 0.0, 0.0, 0.0, 0.0]; 101],
+            ..Default::default()
+        };
+        let d = trajectory_difference(&case("first_stride", 6.0), &case("first_stride", 0.0));
+        assert!((d - 6.0 / 6f64.sqrt()).abs() < 1e-12, "{d}");
+        assert!(
+            trajectory_difference(&case("first_stride", 6.0), &case("first_period", 0.0)).is_nan()
         );
     }
 
