@@ -817,8 +817,8 @@ impl<'a> MpcProblem<'a> {
             let swing = other(self.setup.lead);
             let end_points = self.points(last);
             let (points, jac) = &end_points;
-            let gx = self.q_gradient(last, &jac[2 * heel_point(swing)], true);
-            let gy = self.q_gradient(last, &jac[2 * heel_point(swing) + 1], true);
+            let gx = self.row_gradient(last, &jac[2 * heel_point(swing)], true);
+            let gy = self.row_gradient(last, &jac[2 * heel_point(swing) + 1], true);
             let m = nalgebra::DMatrix::from_fn(
                 2,
                 nz,
@@ -938,8 +938,14 @@ impl<'a> MpcProblem<'a> {
         (p, j)
     }
 
-    /// ∂(row·q_k)/∂z.
-    fn q_gradient(&self, k: usize, row: &[f64; NQ], derivatives: bool) -> Vec<f64> {
+    /// ∂(row·x_k)/∂z = Σᵢ rowᵢ ∂x_k,i/∂z over the first N state components (N = NQ: a row
+    /// in q; N = NX: a row in (q, q̇)); empty without `derivatives`.
+    fn row_gradient<const N: usize>(
+        &self,
+        k: usize,
+        row: &[f64; N],
+        derivatives: bool,
+    ) -> Vec<f64> {
         let nz = self.rollout.nz;
         let mut g = vec![0.0; if derivatives { nz } else { 0 }];
         if derivatives {
@@ -962,9 +968,9 @@ impl<'a> MpcProblem<'a> {
     fn heel_gap(&self, k: usize, points: &PointCache, derivatives: bool) -> Row {
         let swing = other(self.setup.lead);
         let (p, j) = points;
-        let mut gradient = self.q_gradient(k, &j[2 * heel_point(swing)], derivatives);
+        let mut gradient = self.row_gradient(k, &j[2 * heel_point(swing)], derivatives);
         if derivatives {
-            let stance = self.q_gradient(k, &j[2 * heel_point(self.setup.lead)], derivatives);
+            let stance = self.row_gradient(k, &j[2 * heel_point(self.setup.lead)], derivatives);
             gradient.iter_mut().zip(&stance).for_each(|(g, s)| *g -= s);
         }
         Row {
@@ -985,7 +991,7 @@ impl<'a> MpcProblem<'a> {
         }
         Row {
             value: p[heel_point(swing)][0] - com[0],
-            gradient: self.q_gradient(k, &relative, derivatives),
+            gradient: self.row_gradient(k, &relative, derivatives),
         }
     }
 
@@ -1017,14 +1023,7 @@ impl<'a> MpcProblem<'a> {
                     / (2.0 * speed);
                 row[NQ + i] = vx * com_jacobian[0][i] / speed;
             }
-            gradient = vec![0.0; self.rollout.nz];
-            for (i, r) in row.iter().enumerate() {
-                if *r != 0.0 {
-                    for (gc, s) in gradient.iter_mut().zip(self.rollout.dstate(k, i)) {
-                        *gc += r * s;
-                    }
-                }
-            }
+            gradient = self.row_gradient(k, &row, true);
         }
         Row { value, gradient }
     }
@@ -1131,7 +1130,7 @@ impl<'a> MpcProblem<'a> {
         // ---- targets ----
         match setup.kind {
             PeriodKind::SingleSupport => {
-                let end_points = *cache[last].insert(self.points(last));
+                let end_points = *cache[last].get_or_insert_with(|| self.points(last));
                 let mut r = self.heel_gap(last, &end_points, derivatives);
                 r.value -= setup.step_length;
                 least_squares(
@@ -1206,7 +1205,7 @@ impl<'a> MpcProblem<'a> {
                     &mut hessian,
                 );
                 if weights.double_support.orbital_velocity > 0.0 {
-                    let end_points = *cache[last].insert(self.points(last));
+                    let end_points = *cache[last].get_or_insert_with(|| self.points(last));
                     let r = self.orbital_velocity(last, &end_points, derivatives);
                     least_squares(
                         weights.double_support.orbital_velocity,
@@ -1433,7 +1432,7 @@ impl<'a> MpcProblem<'a> {
                 let (p, j) = points(*node);
                 Row {
                     value: p[*point][1] - setup.ground_y,
-                    gradient: self.q_gradient(*node, &j[2 * point + 1], derivatives),
+                    gradient: self.row_gradient(*node, &j[2 * point + 1], derivatives),
                 }
             }
             RowSpec::StepLength { node } => {
@@ -1473,7 +1472,7 @@ impl<'a> MpcProblem<'a> {
                 swing_heel,
             } => {
                 let (p, j) = points(*node);
-                let mut g = self.q_gradient(*node, &j[2 * point + 1], derivatives);
+                let mut g = self.row_gradient(*node, &j[2 * point + 1], derivatives);
                 g.iter_mut().for_each(|v| *v = -*v);
                 // Points of a loaded foot may sink into the compliant ground; a swing point
                 // may not (in the plant, any penetration is contact: a scuff).
@@ -1645,21 +1644,11 @@ impl<'a> MpcProblem<'a> {
             };
         }
         let (_, v, j, dv) = self.com_kinematics(k);
-        let mut gradient = Vec::new();
-        if derivatives {
-            gradient = vec![0.0; self.rollout.nz];
-            for i in 0..NX {
-                let r = if i < NQ { dv[axis][i] } else { j[axis][i - NQ] };
-                if r != 0.0 {
-                    for (gc, s) in gradient.iter_mut().zip(self.rollout.dstate(k, i)) {
-                        *gc += r * s;
-                    }
-                }
-            }
-        }
+        let row: [f64; NX] =
+            std::array::from_fn(|i| if i < NQ { dv[axis][i] } else { j[axis][i - NQ] });
         Row {
             value: v[axis],
-            gradient,
+            gradient: self.row_gradient(k, &row, derivatives),
         }
     }
 
@@ -1700,14 +1689,7 @@ impl<'a> MpcProblem<'a> {
                 row[i] = m * g * j[1][i] + m * (v[0] * dv[0][i] + v[1] * dv[1][i]);
                 row[NQ + i] = m * (v[0] * j[0][i] + v[1] * j[1][i]);
             }
-            gradient = vec![0.0; self.rollout.nz];
-            for (i, r) in row.iter().enumerate() {
-                if *r != 0.0 {
-                    for (gc, s) in gradient.iter_mut().zip(self.rollout.dstate(k, i)) {
-                        *gc += r * s;
-                    }
-                }
-            }
+            gradient = self.row_gradient(k, &row, true);
         }
         Row { value, gradient }
     }
