@@ -13,6 +13,7 @@
 //! Unknown fields are rejected; every number is checked for range, and errors name the file,
 //! the field, the value and the allowed range.
 
+use crate::solver::QpMethod;
 use crate::subject::{InputError, InputErrorKind, SourceContext, check_range};
 use serde::{Deserialize, Serialize};
 
@@ -173,6 +174,11 @@ pub struct MpcSettings {
     /// (measured in docs/mpc.md: off by default).
     #[serde(default)]
     pub screen_qp_rows: bool,
+    /// Which interior point solves the SQP's QP subproblems: `"clarabel"` (default) or
+    /// `"dense_interior_point"` (`solver::ipm`: the elastic slacks eliminated row by row,
+    /// one n×n Cholesky per iteration; the same QP and tolerances, measured in docs/mpc.md).
+    #[serde(default)]
+    pub qp_method: QpMethod,
     /// Trust radius (the SQP's scaled max-norm) below which a solve stops as making no
     /// progress. Default 1e-6: solves whose region has collapsed stop instead of crawling
     /// (Subject 2's one cycle 14.9 → 9.7 s; its second single support's first solve spent
@@ -485,6 +491,7 @@ impl MpcConfig {
                 initial_coefficient_nm: 0.0,
                 initial_guess_normal_moments: true,
                 screen_qp_rows: false,
+                qp_method: QpMethod::Clarabel,
                 trust_radius_min: default_trust_radius_min(),
                 single_support_switches: false,
                 double_support_switches: true,

@@ -252,6 +252,7 @@ fn sqp_settings(config: &MpcConfig, iterations: usize) -> SqpSettings {
         trust_radius_min: config.mpc.trust_radius_min,
         qp: QpSettings {
             screen_inactive_rows: config.mpc.screen_qp_rows,
+            method: config.mpc.qp_method,
             ..QpSettings::default()
         },
         ..SqpSettings::default()

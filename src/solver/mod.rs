@@ -85,6 +85,7 @@
 //! elastic slacks cost little (hard inequality rows measure the same per iteration).
 
 mod dense;
+mod ipm;
 mod problem;
 mod qp;
 mod settings;
@@ -92,5 +93,5 @@ mod sqp;
 
 pub use problem::{EvalLevel, EvaluationError, Nlp, NlpDims, NlpEval};
 pub use qp::{ElasticQp, QpSolveInfo, QpStatus};
-pub use settings::{QpSettings, SettingsError, SqpSettings};
+pub use settings::{QpMethod, QpSettings, SettingsError, SqpSettings};
 pub use sqp::{Multipliers, SqpIteration, SqpResult, SqpSolver, SqpStats, SqpStatus};

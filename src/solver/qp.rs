@@ -32,8 +32,9 @@
 //! Clarabel solves and read back as zeros. The solver is kept while the kept set stays the
 //! same and rebuilt when it changes.
 
+use super::ipm::{DenseIpm, ElasticData, IpmLimits, IpmOutcome};
 use super::problem::NlpDims;
-use super::settings::QpSettings;
+use super::settings::{QpMethod, QpSettings};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
@@ -149,6 +150,8 @@ pub struct ElasticQp {
     step_upper: Vec<f64>,
     /// The Clarabel problem of the last solve, for its kept rows.
     reduced: Option<Reduced>,
+    /// The dense interior point's workspace ([`QpMethod::DenseInteriorPoint`]).
+    dense: Option<Box<DenseIpm>>,
     /// Which data changed since the last solve (only those are pushed into Clarabel).
     dirty: Dirty,
     builds: usize,
@@ -311,6 +314,7 @@ impl ElasticQp {
             step_lower: vec![-1.0; n],
             step_upper: vec![1.0; n],
             reduced: None,
+            dense: None,
             dirty: Dirty::default(),
             builds: 0,
             z: vec![0.0; n + 2 * me + mi],
@@ -351,6 +355,7 @@ impl ElasticQp {
     }
 
     /// Drop the Clarabel solver; the next solve builds a new one (fresh equilibration).
+    /// (The dense interior point keeps nothing between solves but its buffers.)
     pub fn invalidate(&mut self) {
         self.reduced = None;
     }
@@ -557,6 +562,9 @@ impl ElasticQp {
             (Some(a), None) | (None, Some(a)) => a.as_secs_f64(),
             (None, None) => f64::INFINITY,
         };
+        if self.settings.method == QpMethod::DenseInteriorPoint {
+            return self.solve_dense(which, limit, start);
+        }
         let (n, me, mi) = (
             self.dims.variables,
             self.dims.equalities,
@@ -655,13 +663,83 @@ impl ElasticQp {
     }
 }
 
+impl ElasticQp {
+    /// [`QpMethod::DenseInteriorPoint`]: the same subproblem (screened rows included) by
+    /// `solver::ipm`, the solution written into the full layout.
+    fn solve_dense(&mut self, which: Loaded, time_limit_s: f64, start: Instant) -> QpSolveInfo {
+        let (n, me, mi) = (
+            self.dims.variables,
+            self.dims.equalities,
+            self.dims.inequalities,
+        );
+        let kept = self.screen();
+        let ipm = self.dense.get_or_insert_with(|| {
+            self.builds += 1;
+            Box::new(DenseIpm::new(n, me, mi))
+        });
+        let data = ElasticData {
+            hessian_upper: match which {
+                Loaded::Penalty => Some(&self.hessian_upper),
+                Loaded::Feasibility => None,
+            },
+            gradient: &self.gradient,
+            slack_cost: match which {
+                Loaded::Penalty => self.penalty,
+                Loaded::Feasibility => 1.0,
+            },
+            slack_regularization: self.settings.slack_regularization,
+            jac_eq: &self.jac_eq,
+            c_eq: &self.c_eq,
+            jac_ineq: &self.jac_ineq,
+            c_ineq: &self.c_ineq,
+            kept: &kept,
+            lower: &self.step_lower,
+            upper: &self.step_upper,
+        };
+        let limits = IpmLimits {
+            max_iterations: self.settings.max_iterations,
+            tol_feas: self.settings.tol_feas,
+            tol_gap_abs: self.settings.tol_gap_abs,
+            tol_gap_rel: self.settings.tol_gap_rel,
+            time_limit_s,
+        };
+        let (outcome, iterations) = ipm.solve(&data, limits);
+        ipm.write_solution(&data, &mut self.z, &mut self.y);
+        let mut status = match outcome {
+            IpmOutcome::Solved => QpStatus::Solved,
+            IpmOutcome::MaxIterations => QpStatus::MaxIterations,
+            IpmOutcome::TimeLimit => QpStatus::TimeLimit,
+            IpmOutcome::InsufficientProgress => QpStatus::InsufficientProgress,
+            IpmOutcome::NumericalError => QpStatus::NumericalError,
+        };
+        if (status.is_solved() || status.is_inexact()) && !self.z.iter().all(|v| v.is_finite()) {
+            status = QpStatus::NumericalError;
+        }
+        self.dirty = Dirty::default();
+        self.last = QpSolveInfo {
+            status,
+            iterations,
+            time: start.elapsed(),
+        };
+        self.last
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     /// min ½‖d‖² + gᵀd s.t. d₁ + d₂ = 1, d₁ ≤ 0.25, |dᵢ| ≤ 10, with ρ = 100.
     fn small_qp(g: [f64; 2]) -> ElasticQp {
-        let mut qp = ElasticQp::new(NlpDims::new(2, 1, 1), QpSettings::default());
+        small_qp_by(g, QpMethod::Clarabel)
+    }
+
+    fn small_qp_by(g: [f64; 2], method: QpMethod) -> ElasticQp {
+        let settings = QpSettings {
+            method,
+            ..QpSettings::default()
+        };
+        let mut qp = ElasticQp::new(NlpDims::new(2, 1, 1), settings);
         qp.set_hessian(&[1.0, 0.0, 0.0, 1.0], 0.0);
         qp.set_gradient(&g);
         qp.set_jacobians(&[1.0, 1.0], &[1.0, 0.0]);
@@ -679,17 +757,126 @@ mod tests {
     fn matches_hand_solution() {
         // g = (−2, −1): without d₁ ≤ 0.25 the optimum is (1, 0); with it d = (0.25, 0.75),
         // λ = 0.25 from d₂ − 1 + λ = 0 and μ = 1.5 from d₁ − 2 + λ + μ = 0.
-        let mut qp = small_qp([-2.0, -1.0]);
-        let info = qp.solve();
-        assert_eq!(info.status, QpStatus::Solved);
-        close(qp.step()[0], 0.25);
-        close(qp.step()[1], 0.75);
-        close(qp.eq_multipliers()[0], 0.25);
-        close(qp.ineq_multipliers()[0], 1.5);
-        // Elastic slacks are zero, box multipliers zero.
-        assert!(qp.primal()[2..].iter().all(|s| s.abs() < 1e-7));
-        assert!(qp.upper_box_multipliers().iter().all(|z| z.abs() < 1e-7));
-        assert_eq!(qp.builds(), 1);
+        for method in [QpMethod::Clarabel, QpMethod::DenseInteriorPoint] {
+            let mut qp = small_qp_by([-2.0, -1.0], method);
+            let info = qp.solve();
+            assert_eq!(info.status, QpStatus::Solved, "{method:?}");
+            close(qp.step()[0], 0.25);
+            close(qp.step()[1], 0.75);
+            close(qp.eq_multipliers()[0], 0.25);
+            close(qp.ineq_multipliers()[0], 1.5);
+            // Elastic slacks are zero, box multipliers zero.
+            assert!(qp.primal()[2..].iter().all(|s| s.abs() < 1e-7));
+            assert!(qp.upper_box_multipliers().iter().all(|z| z.abs() < 1e-7));
+            assert_eq!(qp.builds(), 1);
+        }
+    }
+
+    /// A deterministic pseudo-random sequence in [−1, 1) (a 64-bit LCG, Knuth's MMIX
+    /// constants), so that the comparison below needs no dependency.
+    struct Lcg(u64);
+
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+    }
+
+    /// One random elastic QP of the MPC's shape (scaled down), set into `qp`: a positive
+    /// definite H of condition ~10³, two equalities, rows of which some are violated at
+    /// d = 0 and some cannot be met inside the box (so the elastic slacks are used), a
+    /// trust-region box with some variables at a bound (l = 0 or u = 0).
+    fn random_qp(qp: &mut ElasticQp, rng: &mut Lcg, penalty: f64) {
+        let NlpDims {
+            variables: n,
+            equalities: me,
+            inequalities: mi,
+        } = qp.dims();
+        let factor: Vec<f64> = (0..n * n).map(|_| rng.next()).collect();
+        let mut h = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                h[i * n + j] = (0..n).map(|k| factor[i * n + k] * factor[j * n + k]).sum();
+            }
+            h[i * n + i] += 1e-2 + (i as f64) / n as f64;
+        }
+        let g: Vec<f64> = (0..n).map(|_| 10.0 * rng.next()).collect();
+        let jac_eq: Vec<f64> = (0..me * n).map(|_| rng.next()).collect();
+        let jac_ineq: Vec<f64> = (0..mi * n).map(|_| rng.next()).collect();
+        let c_eq: Vec<f64> = (0..me).map(|_| 0.5 * rng.next()).collect();
+        let c_ineq: Vec<f64> = (0..mi)
+            .map(|i| if i % 7 == 0 { 3.0 + rng.next() } else { 0.5 * rng.next() })
+            .collect();
+        let upper: Vec<f64> = (0..n)
+            .map(|j| if j % 5 == 1 { 0.0 } else { 0.3 + 0.2 * rng.next().abs() })
+            .collect();
+        let lower: Vec<f64> = (0..n)
+            .map(|j| if j % 5 == 3 { 0.0 } else { -0.3 - 0.2 * rng.next().abs() })
+            .collect();
+        qp.set_hessian(&h, 0.0);
+        qp.set_gradient(&g);
+        qp.set_jacobians(&jac_eq, &jac_ineq);
+        qp.set_constraint_values(&c_eq, &c_ineq);
+        qp.set_step_box(&lower, &upper);
+        qp.set_penalty(penalty);
+    }
+
+    /// The dense interior point solves the same QPs as Clarabel: the step (unique, H
+    /// positive definite), the elastic slacks and the multipliers agree to 1e-6 relative,
+    /// in the penalty and the feasibility variant, with and without screening.
+    #[test]
+    fn dense_interior_point_matches_clarabel() {
+        let dims = NlpDims::new(12, 2, 40);
+        let mut rng = Lcg(7);
+        for trial in 0..12 {
+            let penalty = [1.0, 1e2, 1e4][trial % 3];
+            let seed = rng.0;
+            let mut solutions = Vec::new();
+            for (method, screen) in [
+                (QpMethod::Clarabel, false),
+                (QpMethod::DenseInteriorPoint, false),
+                (QpMethod::DenseInteriorPoint, true),
+            ] {
+                let settings = QpSettings {
+                    method,
+                    screen_inactive_rows: screen,
+                    ..QpSettings::default()
+                };
+                let mut qp = ElasticQp::new(dims, settings);
+                let mut local = Lcg(seed);
+                random_qp(&mut qp, &mut local, penalty);
+                let penalty_info = qp.solve();
+                let penalty_solution = (qp.primal().to_vec(), qp.ineq_multipliers().to_vec());
+                let equality = qp.eq_multipliers().to_vec();
+                let feasibility_info = qp.solve_feasibility();
+                assert!(penalty_info.status.is_solved(), "{trial} {method:?}");
+                assert!(feasibility_info.status.is_solved(), "{trial} {method:?}");
+                // The feasibility QP's step need not be unique (H = 0); its optimal value,
+                // the least l1 infeasibility Σ s⁺ + s⁻ + t, is.
+                let infeasibility: f64 = qp.primal()[dims.variables..].iter().sum();
+                solutions.push((penalty_solution, equality, infeasibility));
+                rng = local;
+            }
+            let ((z_ref, mu_ref), lambda_ref, feasible_ref) = &solutions[0];
+            let scale = 1.0 + penalty;
+            for ((z, mu), lambda, feasible) in &solutions[1..] {
+                for (a, b) in z.iter().zip(z_ref) {
+                    assert!((a - b).abs() < 1e-6, "trial {trial}: primal {a} vs {b}");
+                }
+                for (a, b) in mu.iter().zip(mu_ref).chain(lambda.iter().zip(lambda_ref)) {
+                    assert!((a - b).abs() < 1e-6 * scale, "trial {trial}: dual {a} vs {b}");
+                }
+                assert!(
+                    (feasible - feasible_ref).abs() < 1e-6 * (1.0 + feasible_ref),
+                    "trial {trial}: infeasibility {feasible} vs {feasible_ref}"
+                );
+                assert!(*feasible_ref > 1.0, "the random rows 0, 7, … cannot all hold");
+            }
+        }
     }
 
     #[test]

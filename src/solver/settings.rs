@@ -24,6 +24,8 @@ fn check(ok: bool, field: &'static str, reason: &'static str) -> Result<(), Sett
 /// Settings of the Clarabel interior-point solves of the QP subproblems.
 #[derive(Clone, Debug, PartialEq)]
 pub struct QpSettings {
+    /// Which interior point solves the QP. Default [`QpMethod::Clarabel`].
+    pub method: QpMethod,
     /// Interior-point iteration cap per QP. Default 100.
     pub max_iterations: u32,
     /// Wall-time cap per QP. Default none (the SQP wall-time budget still caps it).
@@ -55,9 +57,24 @@ pub struct QpSettings {
     pub verbose: bool,
 }
 
+/// The solver of the elastic QP subproblems.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum QpMethod {
+    /// Clarabel (homogeneous-embedding interior point over a sparse LDLᵀ of the whole KKT
+    /// system, with Ruiz equilibration).
+    #[default]
+    Clarabel,
+    /// The dense primal-dual interior point of this crate: every elastic slack eliminated
+    /// row by row, one n×n Cholesky factorisation per iteration, Mehrotra's
+    /// predictor–corrector (`solver::ipm`). The same tolerances.
+    DenseInteriorPoint,
+}
+
 impl Default for QpSettings {
     fn default() -> Self {
         Self {
+            method: QpMethod::Clarabel,
             max_iterations: 100,
             time_limit: None,
             tol_gap_abs: 1e-9,
