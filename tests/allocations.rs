@@ -7,6 +7,7 @@ mod common;
 use gaitmpc::actuation::JointVector;
 use gaitmpc::internal::{Evaluation, InternalModel, NX, join};
 use gaitmpc::model::{NQ, eom, eom::Topology};
+use gaitmpc::solver::{ElasticQp, NlpDims, QpMethod, QpSettings};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -98,4 +99,44 @@ fn internal_model_steps_allocate_nothing() {
         sizes.insert(internal.constraint_count());
     }
     assert_eq!(sizes.into_iter().collect::<Vec<_>>(), vec![2, 3, 4, 5, 6]);
+}
+
+/// The dense interior point solves an elastic QP of the MPC's size (41 variables, 2
+/// equalities, 150 inequalities, screening on) without allocating once its buffers exist.
+#[test]
+fn dense_interior_point_solves_allocate_nothing() {
+    let dims = NlpDims::new(41, 2, 150);
+    let settings = QpSettings {
+        method: QpMethod::DenseInteriorPoint,
+        screen_inactive_rows: true,
+        ..QpSettings::default()
+    };
+    let mut qp = ElasticQp::new(dims, settings);
+    let mut rng = common::Rng::new(11);
+    let n = dims.variables;
+    let mut hessian = vec![0.0; n * n];
+    for i in 0..n {
+        hessian[i * n + i] = rng.uniform(0.5, 2.0);
+    }
+    let jac_eq: Vec<f64> = (0..2 * n).map(|_| rng.uniform(-1.0, 1.0)).collect();
+    let jac_ineq: Vec<f64> = (0..150 * n).map(|_| rng.uniform(-1.0, 1.0)).collect();
+    let mut c_ineq: Vec<f64> = (0..150).map(|_| rng.uniform(-3.0, 0.5)).collect();
+    let gradient: Vec<f64> = (0..n).map(|_| rng.uniform(-1.0, 1.0)).collect();
+    qp.set_hessian(&hessian, 0.0);
+    qp.set_gradient(&gradient);
+    qp.set_jacobians(&jac_eq, &jac_ineq);
+    qp.set_constraint_values(&[0.1, -0.2], &c_ineq);
+    qp.set_step_box(&vec![-0.2; n], &vec![0.2; n]);
+    qp.set_penalty(1e3);
+    let first = qp.solve();
+    assert!(first.status.is_solved(), "{first:?}");
+    for c in &mut c_ineq {
+        *c += 0.05;
+    }
+    let count = allocations(|| {
+        qp.set_constraint_values(&[0.0, 0.1], &c_ineq);
+        assert!(qp.solve().status.is_solved());
+        assert!(qp.solve_feasibility().status.is_solved());
+    });
+    assert_eq!(count, 0, "the dense interior point allocated {count} times");
 }

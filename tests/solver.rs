@@ -7,8 +7,8 @@
 
 use approx::assert_abs_diff_eq;
 use gaitmpc::solver::{
-    EvalLevel, EvaluationError, Multipliers, Nlp, NlpDims, NlpEval, QpSettings, SqpResult,
-    SqpSettings, SqpSolver, SqpStatus,
+    EvalLevel, EvaluationError, Multipliers, Nlp, NlpDims, NlpEval, QpMethod, QpSettings,
+    SqpResult, SqpSettings, SqpSolver, SqpStatus,
 };
 
 fn solver() -> SqpSolver {
@@ -974,4 +974,56 @@ fn solver_can_move_between_threads() {
         s.solve(&mut Hs35, &[0.5, 0.5, 0.5]).stats.status
     });
     assert_eq!(handle.join().unwrap(), SqpStatus::Converged);
+}
+
+/// The SQP over the dense interior point (`QpMethod::DenseInteriorPoint`) reaches the same
+/// optima as over Clarabel: HS71 (exact Hessian), HS35 (a convex QP, one SQP step) and the
+/// pendulum swing-up (50 variables, 2 equalities, 100 inequalities, elastic rows active
+/// early on), with and without screening.
+#[test]
+fn dense_interior_point_reaches_the_same_optima() {
+    for screen in [false, true] {
+        let settings = SqpSettings {
+            qp: QpSettings {
+                method: QpMethod::DenseInteriorPoint,
+                screen_inactive_rows: screen,
+                ..QpSettings::default()
+            },
+            ..SqpSettings::default()
+        };
+        let mut dense = SqpSolver::new(settings).unwrap();
+
+        let hs71 = dense.solve(
+            &mut Hs71 {
+                exact_hessian: true,
+            },
+            &[1.0, 5.0, 5.0, 1.0],
+        );
+        report("HS71, dense interior point", &hs71);
+        assert_eq!(hs71.stats.status, SqpStatus::Converged);
+        for (x, xs) in hs71.x.iter().zip(HS71_X) {
+            assert_abs_diff_eq!(*x, xs, epsilon = 1e-5);
+        }
+        assert_abs_diff_eq!(hs71.stats.objective, HS71_F, epsilon = 1e-6);
+
+        let hs35 = dense.solve(&mut Hs35, &[0.5, 0.5, 0.5]);
+        assert_eq!(hs35.stats.status, SqpStatus::Converged);
+        for (x, xs) in hs35.x.iter().zip([4.0 / 3.0, 7.0 / 9.0, 4.0 / 9.0]) {
+            assert_abs_diff_eq!(*x, xs, epsilon = 1e-6);
+        }
+
+        let swing = dense.solve(&mut Pendulum::new(0.0, 0.0), &[0.0; PEND_N]);
+        report("pendulum swing-up, dense interior point", &swing);
+        let reference = solver().solve(&mut Pendulum::new(0.0, 0.0), &[0.0; PEND_N]);
+        assert_eq!(swing.stats.status, SqpStatus::Converged);
+        assert!(swing.stats.constraint_violation <= 1e-6);
+        assert_abs_diff_eq!(
+            swing.stats.objective,
+            reference.stats.objective,
+            epsilon = 1e-6
+        );
+        for (a, b) in swing.x.iter().zip(&reference.x) {
+            assert_abs_diff_eq!(*a, *b, epsilon = 1e-4);
+        }
+    }
 }

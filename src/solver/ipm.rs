@@ -51,6 +51,8 @@ use std::time::Instant;
 pub(crate) enum IpmOutcome {
     /// Residuals and gap within tolerance.
     Solved,
+    /// Stopped early (any reason below) within Clarabel's reduced tolerances.
+    AlmostSolved,
     /// The iteration cap was reached first.
     MaxIterations,
     /// The wall-time limit was reached first.
@@ -85,6 +87,46 @@ pub(crate) struct ElasticData<'a> {
     pub upper: &'a [f64],
 }
 
+/// Clarabel's reduced tolerances (its defaults `reduced_tol_gap_abs/rel` 5e-5,
+/// `reduced_tol_feas` 1e-4): an iterate that stops early within them is almost solved.
+const REDUCED_TOL_GAP: f64 = 5e-5;
+const REDUCED_TOL_FEAS: f64 = 1e-4;
+
+/// Relative residuals and gaps of an iterate.
+#[derive(Clone, Copy, Debug)]
+struct IpmError {
+    primal: f64,
+    dual: f64,
+    gap: f64,
+    gap_rel: f64,
+}
+
+impl IpmError {
+    fn is_finite(&self) -> bool {
+        self.primal.is_finite() && self.dual.is_finite() && self.gap.is_finite()
+    }
+
+    /// How far from the tolerances, as the largest ratio of a measure to its tolerance (the
+    /// gap's being the smaller of its absolute and relative ratios): < 1 is solved.
+    fn score(&self, limits: IpmLimits) -> f64 {
+        let gap = (self.gap / limits.tol_gap_abs).min(self.gap_rel / limits.tol_gap_rel);
+        gap.max(self.primal / limits.tol_feas)
+            .max(self.dual / limits.tol_feas)
+    }
+
+    /// The gap (absolute or relative) within tolerance.
+    fn gap_within(&self, limits: IpmLimits) -> bool {
+        self.gap < limits.tol_gap_abs || self.gap_rel < limits.tol_gap_rel
+    }
+
+    /// Clarabel's test: (absolute gap or relative gap) and both residuals within tolerance.
+    fn within(&self, tol_feas: f64, tol_gap_abs: f64, tol_gap_rel: f64) -> bool {
+        (self.gap < tol_gap_abs || self.gap_rel < tol_gap_rel)
+            && self.primal < tol_feas
+            && self.dual < tol_feas
+    }
+}
+
 /// Tolerances and caps of one solve.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct IpmLimits {
@@ -111,9 +153,11 @@ pub(crate) struct DenseIpm {
     /// The box l ≤ d ≤ u.
     lower: Vec<f64>,
     upper: Vec<f64>,
-    /// The reduced matrix and its Cholesky factor (row-major, lower triangle).
+    /// The reduced matrix (row-major, lower triangle) and its regularised Cholesky factor.
+    reduced: Vec<f64>,
     m: Vec<f64>,
-    // Iterates.
+    // Iterates: the step d, per row the slack t, the row's own slack w and their
+    // multipliers y, z; per variable the box slacks v and multipliers π.
     d: Vec<f64>,
     t: Vec<f64>,
     w: Vec<f64>,
@@ -123,7 +167,7 @@ pub(crate) struct DenseIpm {
     vl: Vec<f64>,
     pu: Vec<f64>,
     pl: Vec<f64>,
-    // Residuals.
+    // Residuals of stationarity in d and t, of the rows, of the two box sides.
     r_d: Vec<f64>,
     r_t: Vec<f64>,
     r_p: Vec<f64>,
@@ -134,7 +178,7 @@ pub(crate) struct DenseIpm {
     gamma: Vec<f64>,
     beta_s: Vec<f64>,
     d1_s: Vec<f64>,
-    // Steps (affine, then combined).
+    // The Newton direction (the predictor's, then the corrector's).
     dd: Vec<f64>,
     dt: Vec<f64>,
     dw: Vec<f64>,
@@ -144,14 +188,21 @@ pub(crate) struct DenseIpm {
     dvl: Vec<f64>,
     dpu: Vec<f64>,
     dpl: Vec<f64>,
-    // Complementarity right-hand sides (the targets' shifts).
+    // Complementarity right-hand sides x∘y − target (+ Δx_aff∘Δy_aff).
     c_wy: Vec<f64>,
     c_tz: Vec<f64>,
     c_u: Vec<f64>,
     c_l: Vec<f64>,
-    ad: Vec<f64>,
+    /// Right-hand side of the reduced system and the refinement's residual.
     rhs: Vec<f64>,
+    scratch: Vec<f64>,
+    /// Elastic rows of the current problem (2 m_e + kept inequalities).
     rows: usize,
+    /// δ of the last factorisation of M + δI.
+    regularization: f64,
+    /// The best iterate of the current solve (see `save_best`).
+    best: Vec<f64>,
+    has_best: bool,
 }
 
 /// Largest α ∈ (0, 1] with x + α dx ≥ 0 for every component.
@@ -187,6 +238,7 @@ impl DenseIpm {
             g: v(n),
             lower: v(n),
             upper: v(n),
+            reduced: v(n * n),
             m: v(n * n),
             d: v(n),
             t: v(rows),
@@ -219,9 +271,12 @@ impl DenseIpm {
             c_tz: v(rows),
             c_u: v(n),
             c_l: v(n),
-            ad: v(rows),
             rhs: v(n),
+            scratch: v(n),
             rows: 0,
+            regularization: 0.0,
+            best: v(5 * n + 4 * rows),
+            has_best: false,
         }
     }
 
@@ -234,43 +289,53 @@ impl DenseIpm {
         self.initialise(rho, eps);
         let (n, m) = (self.n, self.rows);
         let pairs = (2 * m + 2 * n).max(1) as f64;
-        let primal_scale = 1.0
-            + inf_norm(&self.b[..m])
-                .max(inf_norm(data.lower))
-                .max(inf_norm(data.upper));
-        let dual_scale = 1.0 + inf_norm(&self.g).max(rho);
         let mut short_steps = 0;
+        // The best iterate so far by `IpmError::score`, and how many iterations with the gap
+        // within tolerance have passed without halving it: once the gap is met, further
+        // iterations only trade rounding in the residuals (the weights D, π/v span 10²⁰ and
+        // more), so the solve stops and returns the best iterate.
+        let mut best_score = f64::INFINITY;
+        let mut since_best = 0;
         let mut iterations = 0;
         loop {
-            self.residuals(rho, eps);
-            let gap = self.complementarity();
-            let objective = self.objective(rho, eps);
-            let primal = inf_norm(&self.r_p[..m])
-                .max(inf_norm(&self.r_u))
-                .max(inf_norm(&self.r_l));
-            let dual = inf_norm(&self.r_d).max(inf_norm(&self.r_t[..m]));
-            if !(gap.is_finite() && primal.is_finite() && dual.is_finite()) {
-                return (IpmOutcome::NumericalError, iterations);
+            let error = self.error(rho, eps);
+            if !error.is_finite() {
+                return (
+                    self.stop_at_best(IpmOutcome::NumericalError, rho, eps),
+                    iterations,
+                );
             }
-            if primal <= limits.tol_feas * primal_scale
-                && dual <= limits.tol_feas * dual_scale
-                && gap <= limits.tol_gap_abs + limits.tol_gap_rel * objective.abs()
-            {
+            if error.within(limits.tol_feas, limits.tol_gap_abs, limits.tol_gap_rel) {
                 return (IpmOutcome::Solved, iterations);
             }
-            if iterations >= limits.max_iterations {
-                return (IpmOutcome::MaxIterations, iterations);
+            let score = error.score(limits);
+            if score < 0.5 * best_score || !error.gap_within(limits) {
+                since_best = 0;
+            } else {
+                since_best += 1;
             }
-            if start.elapsed().as_secs_f64() > limits.time_limit_s {
-                return (IpmOutcome::TimeLimit, iterations);
+            if score < best_score {
+                best_score = score;
+                self.save_best();
+            }
+            let stop = if iterations >= limits.max_iterations {
+                Some(IpmOutcome::MaxIterations)
+            } else if start.elapsed().as_secs_f64() > limits.time_limit_s {
+                Some(IpmOutcome::TimeLimit)
+            } else if short_steps >= 3 || since_best >= 3 {
+                Some(IpmOutcome::InsufficientProgress)
+            } else if !self.factorise(eps) {
+                Some(IpmOutcome::NumericalError)
+            } else {
+                None
+            };
+            if let Some(outcome) = stop {
+                return (self.stop_at_best(outcome, rho, eps), iterations);
             }
             iterations += 1;
-            let mu = gap / pairs;
+            let mu = error.gap / pairs;
 
             // Predictor (affine scaling): complementarity targets 0.
-            if !self.factorise(eps) {
-                return (IpmOutcome::NumericalError, iterations);
-            }
             self.set_complementarity_targets(0.0, false);
             self.direction(eps);
             let alpha_aff = self.step_length(1.0);
@@ -281,15 +346,98 @@ impl DenseIpm {
             self.set_complementarity_targets(sigma * mu, true);
             self.direction(eps);
             let alpha = (0.995 * self.step_length(1.0 / 0.995)).min(1.0);
-            if alpha < 1e-10 {
+            if alpha < 1e-8 {
                 short_steps += 1;
-                if short_steps >= 3 {
-                    return (IpmOutcome::InsufficientProgress, iterations);
-                }
             } else {
                 short_steps = 0;
             }
             self.take_step(alpha);
+        }
+    }
+
+    /// Return to the best iterate and classify it: within Clarabel's reduced tolerances it
+    /// counts as almost solved (as Clarabel's iterate would), otherwise `outcome`.
+    fn stop_at_best(&mut self, outcome: IpmOutcome, rho: f64, eps: f64) -> IpmOutcome {
+        if self.has_best {
+            self.restore_best();
+        }
+        let error = self.error(rho, eps);
+        if error.is_finite() && error.within(REDUCED_TOL_FEAS, REDUCED_TOL_GAP, REDUCED_TOL_GAP) {
+            IpmOutcome::AlmostSolved
+        } else {
+            outcome
+        }
+    }
+
+    /// The iterate's vectors in one buffer, in a fixed order.
+    fn save_best(&mut self) {
+        let m = self.rows;
+        let mut offset = 0;
+        for part in [
+            &self.d[..],
+            &self.vu,
+            &self.vl,
+            &self.pu,
+            &self.pl,
+            &self.t[..m],
+            &self.w[..m],
+            &self.y[..m],
+            &self.z[..m],
+        ] {
+            self.best[offset..offset + part.len()].copy_from_slice(part);
+            offset += part.len();
+        }
+        self.has_best = true;
+    }
+
+    fn restore_best(&mut self) {
+        let m = self.rows;
+        let mut offset = 0;
+        for part in [
+            &mut self.d[..],
+            &mut self.vu,
+            &mut self.vl,
+            &mut self.pu,
+            &mut self.pl,
+            &mut self.t[..m],
+            &mut self.w[..m],
+            &mut self.y[..m],
+            &mut self.z[..m],
+        ] {
+            part.copy_from_slice(&self.best[offset..offset + part.len()]);
+            offset += part.len();
+        }
+    }
+
+    /// Relative residuals and gap of the current iterate, as Clarabel measures them (its
+    /// `DefaultInfo`): primal ‖r_p, r_u, r_l‖ / max(1, ‖b, l, u‖ + ‖d, t, w, v‖), dual
+    /// ‖r_d, r_t‖ / max(1, ‖g‖ + ρ + ‖d, t‖ + ‖y, z, π‖), gap Σ complementarity, relative to
+    /// max(1, |objective|); max-norms.
+    fn error(&mut self, rho: f64, eps: f64) -> IpmError {
+        self.residuals(rho, eps);
+        let m = self.rows;
+        let primal = inf_norm(&self.r_p[..m])
+            .max(inf_norm(&self.r_u))
+            .max(inf_norm(&self.r_l));
+        let dual = inf_norm(&self.r_d).max(inf_norm(&self.r_t[..m]));
+        let data_b = inf_norm(&self.b[..m])
+            .max(inf_norm(&self.lower))
+            .max(inf_norm(&self.upper));
+        let primal_x = inf_norm(&self.d)
+            .max(inf_norm(&self.t[..m]))
+            .max(inf_norm(&self.w[..m]))
+            .max(inf_norm(&self.vu))
+            .max(inf_norm(&self.vl));
+        let dual_z = inf_norm(&self.y[..m])
+            .max(inf_norm(&self.z[..m]))
+            .max(inf_norm(&self.pu))
+            .max(inf_norm(&self.pl));
+        let gap = self.complementarity();
+        IpmError {
+            primal: primal / (data_b + primal_x).max(1.0),
+            dual: dual / (inf_norm(&self.g) + rho + primal_x + dual_z).max(1.0),
+            gap,
+            gap_rel: gap / self.objective(rho, eps).abs().max(1.0),
         }
     }
 
@@ -328,7 +476,10 @@ impl DenseIpm {
         let n = self.n;
         let me = data.c_eq.len();
         let rows = 2 * me + data.kept.len();
-        assert!(rows <= self.max_rows, "more elastic rows than the workspace holds");
+        assert!(
+            rows <= self.max_rows,
+            "more elastic rows than the workspace holds"
+        );
         self.rows = rows;
         for i in 0..me {
             let src = &data.jac_eq[i * n..(i + 1) * n];
@@ -402,8 +553,10 @@ impl DenseIpm {
             for i in 0..m {
                 q += self.a[i * n + j] * self.y[i];
             }
-            self.pu[j] = (-q).max(0.0) + row_mu / self.vu[j];
-            self.pl[j] = q.max(0.0) + row_mu / self.vl[j];
+            // The same margin on both sides keeps π_u − π_l = −q exactly.
+            let margin = row_mu / self.vu[j].min(self.vl[j]);
+            self.pu[j] = (-q).max(0.0) + margin;
+            self.pl[j] = q.max(0.0) + margin;
         }
     }
 
@@ -411,8 +564,8 @@ impl DenseIpm {
     fn residuals(&mut self, rho: f64, eps: f64) {
         let (n, m) = (self.n, self.rows);
         for j in 0..n {
-            self.r_d[j] = self.g[j] + dot(&self.h[j * n..(j + 1) * n], &self.d) + self.pu[j]
-                - self.pl[j];
+            self.r_d[j] =
+                self.g[j] + dot(&self.h[j * n..(j + 1) * n], &self.d) + self.pu[j] - self.pl[j];
         }
         for i in 0..m {
             let row = &self.a[i * n..(i + 1) * n];
@@ -449,12 +602,17 @@ impl DenseIpm {
         0.5 * quad + dot(&self.g, &self.d) + slack
     }
 
-    /// M = H + Aᵀ D A + diag(π_u/v_u + π_l/v_l), factorised in place (lower triangle).
+    /// M = H + Aᵀ D A + diag(π_u/v_u + π_l/v_l) (lower triangle), and the Cholesky factor of
+    /// M + δI, δ = 0, else 10⁻¹⁴·max(1, max Mᵢᵢ) raised ×100 (to 10⁻⁴·max Mᵢᵢ) until it
+    /// factorises:
+    /// as the iterates converge the weights D, π/v spread over many orders of magnitude and M
+    /// can lose definiteness to rounding. The direction is refined against M itself.
     fn factorise(&mut self, eps: f64) -> bool {
         let (n, m) = (self.n, self.rows);
+        let reduced = &mut self.reduced;
         for i in 0..n {
-            self.m[i * n..i * n + i + 1].copy_from_slice(&self.h[i * n..i * n + i + 1]);
-            self.m[i * n + i] += self.pu[i] / self.vu[i] + self.pl[i] / self.vl[i];
+            reduced[i * n..i * n + i + 1].copy_from_slice(&self.h[i * n..i * n + i + 1]);
+            reduced[i * n + i] += self.pu[i] / self.vu[i] + self.pl[i] / self.vl[i];
         }
         for k in 0..m {
             let d1 = self.y[k] / self.w[k];
@@ -468,13 +626,35 @@ impl DenseIpm {
                 if wi == 0.0 {
                     continue;
                 }
-                let dst = &mut self.m[i * n..i * n + i + 1];
+                let dst = &mut reduced[i * n..i * n + i + 1];
                 for (mij, aj) in dst.iter_mut().zip(&row[..=i]) {
                     *mij += wi * aj;
                 }
             }
         }
-        cholesky_in_place(&mut self.m, n)
+        let largest = (0..n).fold(1.0_f64, |a, i| a.max(reduced[i * n + i]));
+        if !largest.is_finite() {
+            return false;
+        }
+        let mut delta = 0.0;
+        loop {
+            self.m.copy_from_slice(&self.reduced);
+            for i in 0..n {
+                self.m[i * n + i] += delta;
+            }
+            if cholesky_in_place(&mut self.m, n) {
+                self.regularization = delta;
+                return true;
+            }
+            delta = if delta == 0.0 {
+                1e-14 * largest
+            } else {
+                100.0 * delta
+            };
+            if delta > 1e-4 * largest {
+                return false;
+            }
+        }
     }
 
     /// Complementarity right-hand sides: the Newton equations ask x∘Δy + y∘Δx = −c with
@@ -527,9 +707,20 @@ impl DenseIpm {
         }
         self.dd.copy_from_slice(&self.rhs);
         cholesky_solve(&self.m, n, &mut self.dd);
+        // Iterative refinement against the unregularised M: one step, or four when the
+        // factor is of M + δI (each step shrinks the error by about δ/λ_min(M)).
+        let refinements = if self.regularization > 0.0 { 4 } else { 1 };
+        for _ in 0..refinements {
+            let residual = &mut self.scratch;
+            residual.copy_from_slice(&self.rhs);
+            symmetric_lower_gemv_sub(&self.reduced, n, &self.dd, residual);
+            cholesky_solve(&self.m, n, residual);
+            for (x, r) in self.dd.iter_mut().zip(residual.iter()) {
+                *x += r;
+            }
+        }
         for k in 0..m {
             let ad = dot(&self.a[k * n..(k + 1) * n], &self.dd);
-            self.ad[k] = ad;
             self.dt[k] = self.beta_s[k] + self.d1_s[k] * ad;
             self.dy[k] = self.gamma[k] + self.row_weight[k] * ad;
             self.dw[k] = -self.r_p[k] - ad + self.dt[k];
@@ -559,9 +750,19 @@ impl DenseIpm {
 
     fn complementarity_after(&self, alpha: f64) -> f64 {
         let m = self.rows;
-        shifted_products(&self.w[..m], &self.dw[..m], &self.y[..m], &self.dy[..m], alpha)
-            + shifted_products(&self.t[..m], &self.dt[..m], &self.z[..m], &self.dz[..m], alpha)
-            + shifted_products(&self.vu, &self.dvu, &self.pu, &self.dpu, alpha)
+        shifted_products(
+            &self.w[..m],
+            &self.dw[..m],
+            &self.y[..m],
+            &self.dy[..m],
+            alpha,
+        ) + shifted_products(
+            &self.t[..m],
+            &self.dt[..m],
+            &self.z[..m],
+            &self.dz[..m],
+            alpha,
+        ) + shifted_products(&self.vu, &self.dvu, &self.pu, &self.dpu, alpha)
             + shifted_products(&self.vl, &self.dvl, &self.pl, &self.dpl, alpha)
     }
 
@@ -581,6 +782,17 @@ impl DenseIpm {
         axpy(&mut self.vl, &self.dvl);
         axpy(&mut self.pu, &self.dpu);
         axpy(&mut self.pl, &self.dpl);
+    }
+}
+
+/// y −= M x for the symmetric M whose lower triangle is in the row-major n×n `m`.
+fn symmetric_lower_gemv_sub(m: &[f64], n: usize, x: &[f64], y: &mut [f64]) {
+    for i in 0..n {
+        let row = &m[i * n..i * n + i];
+        y[i] -= dot(row, &x[..i]) + m[i * n + i] * x[i];
+        for (j, mij) in row.iter().enumerate() {
+            y[j] -= mij * x[i];
+        }
     }
 }
 

@@ -150,8 +150,10 @@ pub struct ElasticQp {
     step_upper: Vec<f64>,
     /// The Clarabel problem of the last solve, for its kept rows.
     reduced: Option<Reduced>,
-    /// The dense interior point's workspace ([`QpMethod::DenseInteriorPoint`]).
+    /// The dense interior point's workspace ([`QpMethod::DenseInteriorPoint`]) and the
+    /// inequality rows its last solve kept.
     dense: Option<Box<DenseIpm>>,
+    dense_kept: Vec<usize>,
     /// Which data changed since the last solve (only those are pushed into Clarabel).
     dirty: Dirty,
     builds: usize,
@@ -315,6 +317,7 @@ impl ElasticQp {
             step_upper: vec![1.0; n],
             reduced: None,
             dense: None,
+            dense_kept: Vec::new(),
             dirty: Dirty::default(),
             builds: 0,
             z: vec![0.0; n + 2 * me + mi],
@@ -349,9 +352,11 @@ impl ElasticQp {
 
     /// Inequality rows given to Clarabel in the last solve (all before the first).
     pub fn kept_rows(&self) -> usize {
-        self.reduced
-            .as_ref()
-            .map_or(self.dims.inequalities, |r| r.kept.len())
+        match (&self.reduced, &self.dense) {
+            (Some(r), _) => r.kept.len(),
+            (None, Some(_)) => self.dense_kept.len(),
+            (None, None) => self.dims.inequalities,
+        }
     }
 
     /// Drop the Clarabel solver; the next solve builds a new one (fresh equilibration).
@@ -491,21 +496,28 @@ impl ElasticQp {
     /// screening). A row is dropped only when its largest value over the box,
     /// c_i + Σ_j max(J_ij l_j, J_ij u_j), is below −10⁻⁹·(1 + |c_i|).
     fn screen(&self) -> Vec<usize> {
+        let mut kept = Vec::with_capacity(self.dims.inequalities);
+        self.screen_into(&mut kept);
+        kept
+    }
+
+    /// [`screen`](Self::screen) into a reused buffer.
+    fn screen_into(&self, kept: &mut Vec<usize>) {
         let (n, mi) = (self.dims.variables, self.dims.inequalities);
+        kept.clear();
         if !self.settings.screen_inactive_rows {
-            return (0..mi).collect();
+            kept.extend(0..mi);
+            return;
         }
-        (0..mi)
-            .filter(|&r| {
-                let row = &self.jac_ineq[r * n..(r + 1) * n];
-                let c = self.c_ineq[r];
-                let largest = row
-                    .iter()
-                    .zip(self.step_lower.iter().zip(&self.step_upper))
-                    .fold(c, |acc, (a, (l, u))| acc + (a * l).max(a * u));
-                largest >= -1e-9 * (1.0 + c.abs())
-            })
-            .collect()
+        kept.extend((0..mi).filter(|&r| {
+            let row = &self.jac_ineq[r * n..(r + 1) * n];
+            let c = self.c_ineq[r];
+            let largest = row
+                .iter()
+                .zip(self.step_lower.iter().zip(&self.step_upper))
+                .fold(c, |acc, (a, (l, u))| acc + (a * l).max(a * u));
+            largest >= -1e-9 * (1.0 + c.abs())
+        }));
     }
 
     /// Fill the reduced problem's values from the full buffers.
@@ -672,7 +684,8 @@ impl ElasticQp {
             self.dims.equalities,
             self.dims.inequalities,
         );
-        let kept = self.screen();
+        let mut kept = std::mem::take(&mut self.dense_kept);
+        self.screen_into(&mut kept);
         let ipm = self.dense.get_or_insert_with(|| {
             self.builds += 1;
             Box::new(DenseIpm::new(n, me, mi))
@@ -707,6 +720,7 @@ impl ElasticQp {
         ipm.write_solution(&data, &mut self.z, &mut self.y);
         let mut status = match outcome {
             IpmOutcome::Solved => QpStatus::Solved,
+            IpmOutcome::AlmostSolved => QpStatus::AlmostSolved,
             IpmOutcome::MaxIterations => QpStatus::MaxIterations,
             IpmOutcome::TimeLimit => QpStatus::TimeLimit,
             IpmOutcome::InsufficientProgress => QpStatus::InsufficientProgress,
@@ -715,6 +729,7 @@ impl ElasticQp {
         if (status.is_solved() || status.is_inexact()) && !self.z.iter().all(|v| v.is_finite()) {
             status = QpStatus::NumericalError;
         }
+        self.dense_kept = kept;
         self.dirty = Dirty::default();
         self.last = QpSolveInfo {
             status,
@@ -809,13 +824,31 @@ mod tests {
         let jac_ineq: Vec<f64> = (0..mi * n).map(|_| rng.next()).collect();
         let c_eq: Vec<f64> = (0..me).map(|_| 0.5 * rng.next()).collect();
         let c_ineq: Vec<f64> = (0..mi)
-            .map(|i| if i % 7 == 0 { 3.0 + rng.next() } else { 0.5 * rng.next() })
+            .map(|i| {
+                if i % 7 == 0 {
+                    3.0 + rng.next()
+                } else {
+                    0.5 * rng.next()
+                }
+            })
             .collect();
         let upper: Vec<f64> = (0..n)
-            .map(|j| if j % 5 == 1 { 0.0 } else { 0.3 + 0.2 * rng.next().abs() })
+            .map(|j| {
+                if j % 5 == 1 {
+                    0.0
+                } else {
+                    0.3 + 0.2 * rng.next().abs()
+                }
+            })
             .collect();
         let lower: Vec<f64> = (0..n)
-            .map(|j| if j % 5 == 3 { 0.0 } else { -0.3 - 0.2 * rng.next().abs() })
+            .map(|j| {
+                if j % 5 == 3 {
+                    0.0
+                } else {
+                    -0.3 - 0.2 * rng.next().abs()
+                }
+            })
             .collect();
         qp.set_hessian(&h, 0.0);
         qp.set_gradient(&g);
@@ -868,13 +901,19 @@ mod tests {
                     assert!((a - b).abs() < 1e-6, "trial {trial}: primal {a} vs {b}");
                 }
                 for (a, b) in mu.iter().zip(mu_ref).chain(lambda.iter().zip(lambda_ref)) {
-                    assert!((a - b).abs() < 1e-6 * scale, "trial {trial}: dual {a} vs {b}");
+                    assert!(
+                        (a - b).abs() < 1e-6 * scale,
+                        "trial {trial}: dual {a} vs {b}"
+                    );
                 }
                 assert!(
                     (feasible - feasible_ref).abs() < 1e-6 * (1.0 + feasible_ref),
                     "trial {trial}: infeasibility {feasible} vs {feasible_ref}"
                 );
-                assert!(*feasible_ref > 1.0, "the random rows 0, 7, … cannot all hold");
+                assert!(
+                    *feasible_ref > 1.0,
+                    "the random rows 0, 7, … cannot all hold"
+                );
             }
         }
     }
