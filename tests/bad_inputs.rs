@@ -425,6 +425,44 @@ fn study_refuses_an_existing_out_folder_without_force() {
     std::fs::remove_dir_all(&tmp).unwrap();
 }
 
+/// `gait study --offsets`: only the strides study takes them, each within ±1e-3 m/s; a bad
+/// list exits 2 naming the option, before any case runs, and writes nothing.
+#[test]
+fn study_rejects_bad_offsets_with_status_2() {
+    let tmp = scratch("offsets");
+    let out_dir = tmp.join("study");
+    let o = out_dir.to_string_lossy().into_owned();
+    for (args, needles) in [
+        (
+            vec!["study", "ic", "--offsets", "1e-6", "--out", &o],
+            vec!["--offsets", "strides"],
+        ),
+        (
+            vec!["study", "strides", "--offsets", "1e-6,0.5", "--out", &o],
+            vec!["--offsets", "0.5", "[-1e-3, 1e-3]"],
+        ),
+        (
+            vec!["study", "strides", "--offsets", "-1e-6,nan", "--out", &o],
+            vec!["--offsets"],
+        ),
+        (
+            vec!["study", "strides", "--offsets", "fast", "--out", &o],
+            vec!["--offsets"],
+        ),
+    ] {
+        let needles: Vec<String> = needles.iter().map(|n| n.to_string()).collect();
+        let out = gait(&args);
+        let problems = rejected_problems(&out, &needles);
+        assert!(
+            problems.is_empty(),
+            "gait {args:?}:\n{}",
+            problems.join("\n")
+        );
+        assert!(!out_dir.exists(), "gait {args:?} wrote {o}");
+    }
+    std::fs::remove_dir_all(&tmp).unwrap();
+}
+
 #[test]
 fn simulate_refuses_an_out_path_that_is_a_file() {
     let tmp = scratch("file");

@@ -43,6 +43,11 @@ pub struct StudyArgs {
     /// Replace the output folder if it exists.
     #[arg(long)]
     pub force: bool,
+    /// Strides study only: the offsets (m/s, comma-separated, each within ±1e-3) added to
+    /// each case's double-support upward-velocity target, one input per offset (default
+    /// 0,1e-6,-1e-6,2e-6). Other offsets sample other runs of the same closed loop.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub offsets: Option<Vec<f64>>,
 }
 
 /// Runs `gait study`.
@@ -78,7 +83,29 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
             out.display()
         )));
     }
-    let cases = study::cases(kind, &base)?;
+    let offsets = match (&args.offsets, kind) {
+        (None, _) => study::STRIDE_STUDY_OFFSETS_MPS.to_vec(),
+        (Some(_), k) if k != StudyKind::Strides => {
+            return Err(CliError::Input(format!(
+                "--offsets: only the strides study takes offsets (not {})",
+                kind.name()
+            )));
+        }
+        (Some(list), _) => {
+            if list.is_empty() {
+                return Err(CliError::Input(
+                    "--offsets: give at least one offset".into(),
+                ));
+            }
+            if let Some(bad) = list.iter().find(|o| !(o.is_finite() && o.abs() <= 1e-3)) {
+                return Err(CliError::Input(format!(
+                    "--offsets: {bad} is outside the allowed range [-1e-3, 1e-3] m/s"
+                )));
+            }
+            list.clone()
+        }
+    };
+    let cases = study::cases_with_offsets(kind, &base, &offsets)?;
     if cases.is_empty() {
         return Err(CliError::Internal(format!(
             "study {}: no case could be set up (the preparatory double support did not end)",

@@ -33,13 +33,22 @@
 //! 16.4, for convex QP; §14.2 for the step rules), one factorisation and two solves per
 //! iteration, a common primal-dual step with fraction to the boundary 0.995.
 //!
-//! The start is primal and dual feasible for the linear equations: d₀ is 0 moved inside the
-//! box, t₀ = max(Ad₀ + b, 0) + 1, w₀ = t₀ − (Ad₀ + b), y₀ = z₀ = (ρ + ε t₀)/2, and the box
-//! multipliers absorb the rest of the stationarity residual. Newton steps keep the linear
-//! residuals at rounding level, so the iterates stay feasible and the duality gap is the
-//! complementarity sum. Stopping: residuals within `tol_feas` (relative to the data) and the
-//! complementarity sum within `tol_gap_abs + tol_gap_rel·|objective|`, the same tolerances
-//! Clarabel is given.
+//! The start is feasible for the linear equations: d₀ is 0 moved inside the box,
+//! t₀ = max(Ad₀ + b, 0) + 1, w₀ = t₀ − (Ad₀ + b), y₀ = z₀ = (ρ + ε t₀)/2, and the box
+//! multipliers take the two signs of the remaining stationarity residual plus one common
+//! margin. Newton steps keep the linear residuals at rounding level, so the duality gap is
+//! the complementarity sum.
+//!
+//! Stopping, as Clarabel decides (its `DefaultInfo`, the same `tol_feas`, `tol_gap_abs`,
+//! `tol_gap_rel`): the absolute or the relative gap within tolerance and both residuals
+//! within `tol_feas` relative to the data and iterates. Near the end the weights D and π/v
+//! span 10²⁰ and more, and the residuals of the back-substituted multipliers can stall a
+//! little above 1e-9 while the gap keeps falling; once the gap is met and three iterations
+//! have not halved the worst ratio to its tolerance, the solve returns its best iterate,
+//! as *almost solved* if that is within Clarabel's reduced tolerances (gap 5e-5, residuals
+//! 1e-4), as Clarabel would. M is factorised as it is; only when rounding makes it
+//! indefinite is M + δI factorised (δ from 10⁻¹⁴·max Mᵢᵢ up), the direction then refined
+//! against M.
 //!
 //! Nothing is allocated after [`DenseIpm::new`].
 

@@ -1,4 +1,5 @@
-//! A sequential quadratic programming (SQP) solver over Clarabel; it knows nothing about gait.
+//! A sequential quadratic programming (SQP) solver over Clarabel or a dense interior point;
+//! it knows nothing about gait.
 //!
 //! # Problem
 //!
@@ -83,6 +84,11 @@
 //! n = 24, m_i = 86: 0.12 ms per IPM iteration, about 1.1 ms per QP; n = 32, m_i = 172:
 //! 0.3 ms, about 3.3 ms per QP; n = 60, m_e = 10, m_i = 400: 1.5 ms, about 21 ms per QP. The
 //! elastic slacks cost little (hard inequality rows measure the same per iteration).
+//!
+//! [`QpMethod::DenseInteriorPoint`] solves the same QP with `ipm`: the elastic slacks are
+//! eliminated row by row and each iteration factorises one dense n×n matrix; in the MPC's
+//! QPs (n = 33–41, up to 190 rows) an iteration costs about 36 µs instead of Clarabel's
+//! 214 µs and a QP needs 14.5 iterations on average instead of 21.4 (BENCHMARKS.md).
 
 mod dense;
 mod ipm;

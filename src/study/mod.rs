@@ -254,6 +254,17 @@ fn after_double_support(prepared: &Prepared) -> Option<PlantState> {
 /// The cases of a study (configuration `base` for the study's MPC; the `costs` and `laguerre`
 /// studies vary it).
 pub fn cases(kind: StudyKind, base: &MpcConfig) -> Result<Vec<Case>, InputError> {
+    cases_with_offsets(kind, base, &STRIDE_STUDY_OFFSETS_MPS)
+}
+
+/// [`cases`], the strides study with its upward-velocity offsets (m/s) given: other
+/// offsets sample other inputs of the same closed loop (`gait study strides --offsets`); the
+/// other studies ignore them.
+pub fn cases_with_offsets(
+    kind: StudyKind,
+    base: &MpcConfig,
+    strides_offsets_mps: &[f64],
+) -> Result<Vec<Case>, InputError> {
     let mut out = Vec::new();
     match kind {
         StudyKind::Ic => {
@@ -437,7 +448,7 @@ pub fn cases(kind: StudyKind, base: &MpcConfig) -> Result<Vec<Case>, InputError>
                     resolved_cases.push((subject, condition, resolved));
                 }
             }
-            for (input, offset) in STRIDE_STUDY_OFFSETS_MPS.iter().enumerate() {
+            for (input, offset) in strides_offsets_mps.iter().enumerate() {
                 for &(subject, condition, resolved) in &resolved_cases {
                     let mut config = base.clone();
                     config.targets.upward_velocity_mps = Some(resolved + offset);
@@ -1089,7 +1100,7 @@ fn summary_markdown(
             "The thesis compared the targets over double support only; its cycle had no real toe-off or heel strike.",
         ),
         StudyKind::Strides => (
-            "Five strides of Subjects 1, 2 and 4, normal and with the right rigid AFO (issue 6's cases), each under four inputs: the configuration as given, and its double-support upward-velocity target moved by +1e-6, -1e-6 and +2e-6 m/s (about 1e-9 of the objective). A stride counts when all four periods end by their events with no fall and no stumble (a step under `mpc.stumble_step_fraction` of the target); it is within the bounds when it also meets every single-cycle acceptance bound.",
+            "Five strides of Subjects 1, 2 and 4, normal and with the right rigid AFO (issue 6's cases), each under nearly equal inputs: its double-support upward-velocity target moved by a few 1e-6 m/s (about 1e-9 of the objective; by default 0, +1e-6, -1e-6 and +2e-6 m/s, other offsets with `--offsets`; the detail below lists each input's). A stride counts when all four periods end by their events with no fall and no stumble (a step under `mpc.stumble_step_fraction` of the target); it is within the bounds when it also meets every single-cycle acceptance bound.",
             "The thesis never completed one cycle.",
         ),
         StudyKind::Laguerre => (
@@ -1420,5 +1431,15 @@ mod tests {
             "{}",
             cases[2].name
         );
+        // Other offsets (`--offsets`): one input per offset, from the same resolved targets.
+        let other = cases_with_offsets(StudyKind::Strides, &MpcConfig::default_preset(), &[3e-6])
+            .expect("inputs");
+        assert_eq!(other.len(), 6);
+        for (case, reference) in other.iter().zip(&cases[..6]) {
+            let moved = case.prepared.targets.upward_velocity_mps
+                - reference.prepared.targets.upward_velocity_mps;
+            assert!((moved - 3e-6).abs() < 1e-12, "{}: {moved}", case.name);
+            assert_eq!(case.name, reference.name);
+        }
     }
 }
