@@ -303,15 +303,18 @@ impl Rollout {
                             }
                         }
                         // V = ∂τ/∂x·∂x_s/∂z + ∂τ/∂c + ∂τ/∂t·∂t_s/∂z.
+                        // (Row by row, so that the inner loops run along contiguous columns;
+                        // each entry still sums its terms in the order of i.)
                         for jn in 0..NJ {
-                            for c in 0..nz {
-                                let mut value = 0.0;
-                                for (i, d) in torque.dtau_dx[jn].iter().enumerate() {
-                                    if *d != 0.0 {
-                                        value += d * dxs[i * nz + c];
+                            let v_row = &mut v[jn * nz..(jn + 1) * nz];
+                            v_row.fill(0.0);
+                            for (i, d) in torque.dtau_dx[jn].iter().enumerate() {
+                                if *d != 0.0 {
+                                    let src = &dxs[i * nz..(i + 1) * nz];
+                                    for (value, x) in v_row.iter_mut().zip(src) {
+                                        *value += d * x;
                                     }
                                 }
-                                v[jn * nz + c] = value;
                             }
                             let rate = torque.dtau_dt[jn];
                             if rate != 0.0 {
@@ -361,18 +364,23 @@ impl Rollout {
                                 .copy_from_slice(&v[..NJ * nz]);
                             let dl = &mut self.dlambdas[node * MC * nz..(node + 1) * MC * nz];
                             for r in 0..MC {
-                                for c in 0..nz {
-                                    let mut value = 0.0;
-                                    for i in 0..NX {
-                                        let d = eval.dlambda_dx[r][i];
-                                        if d != 0.0 {
-                                            value += d * dxs[i * nz + c];
+                                let dl_row = &mut dl[r * nz..(r + 1) * nz];
+                                dl_row.fill(0.0);
+                                for i in 0..NX {
+                                    let d = eval.dlambda_dx[r][i];
+                                    if d != 0.0 {
+                                        let src = &dxs[i * nz..(i + 1) * nz];
+                                        for (value, x) in dl_row.iter_mut().zip(src) {
+                                            *value += d * x;
                                         }
                                     }
-                                    for jn in 0..NJ {
-                                        value += eval.dlambda_dtau[r][jn] * v[jn * nz + c];
+                                }
+                                for jn in 0..NJ {
+                                    let b = eval.dlambda_dtau[r][jn];
+                                    let src = &v[jn * nz..(jn + 1) * nz];
+                                    for (value, x) in dl_row.iter_mut().zip(src) {
+                                        *value += b * x;
                                     }
-                                    dl[r * nz + c] = value;
                                 }
                             }
                         }
