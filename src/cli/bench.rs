@@ -9,6 +9,7 @@ use super::CliError;
 use gaitmpc::internal::InternalModel;
 use gaitmpc::model::{NQ, dynamics, eom};
 use gaitmpc::run::{self, Inputs};
+use gaitmpc::solver::{ElasticQp, NlpDims, QpMethod, QpSettings};
 use serde::Serialize;
 use std::hint::black_box;
 use std::process::ExitCode;
@@ -169,6 +170,24 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode, CliError> {
         black_box(&x);
     }));
     measurements.extend(single_support_evaluation(&prepared));
+    for (name, method) in [
+        ("elastic_qp_clarabel", QpMethod::Clarabel),
+        (
+            "elastic_qp_dense_interior_point",
+            QpMethod::DenseInteriorPoint,
+        ),
+    ] {
+        let (mut qp, gradient) = elastic_qp(method);
+        let mut shifted = gradient.clone();
+        measurements.push(time(name, 31, 20, |i| {
+            // A new gradient per call (as in an SQP iteration), from a ring of eight.
+            for (g, g0) in shifted.iter_mut().zip(&gradient) {
+                *g = g0 * (1.0 + 0.01 * (i & 7) as f64);
+            }
+            qp.set_gradient(&shifted);
+            black_box(qp.solve());
+        }));
+    }
     let cycle = if args.quick {
         None
     } else {
@@ -247,6 +266,57 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode, CliError> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// An elastic QP of the MPC's double-support size (41 variables, 2 equalities, 150
+/// inequalities, trust-region box 0.2) with seeded data: H = GᵀG/n + diag(0.5…1.5), rows of
+/// which a seventh are violated at d = 0 (the elastic slacks are used), penalty 1e3. Returns
+/// the QP with its data set and the gradient.
+fn elastic_qp(method: QpMethod) -> (ElasticQp, Vec<f64>) {
+    let (n, me, mi) = (41, 2, 150);
+    let mut seed: u64 = 17;
+    let mut uniform = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    };
+    let factor: Vec<f64> = (0..n * n).map(|_| uniform()).collect();
+    let mut hessian = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..n {
+            hessian[i * n + j] = (0..n)
+                .map(|k| factor[k * n + i] * factor[k * n + j])
+                .sum::<f64>()
+                / n as f64;
+        }
+        hessian[i * n + i] += 1.0 + 0.5 * uniform();
+    }
+    let gradient: Vec<f64> = (0..n).map(|_| uniform()).collect();
+    let jac_eq: Vec<f64> = (0..me * n).map(|_| uniform()).collect();
+    let jac_ineq: Vec<f64> = (0..mi * n).map(|_| uniform()).collect();
+    let c_eq: Vec<f64> = (0..me).map(|_| 0.1 * uniform()).collect();
+    let c_ineq: Vec<f64> = (0..mi)
+        .map(|i| {
+            if i % 7 == 0 {
+                0.5
+            } else {
+                -0.5 + 0.4 * uniform()
+            }
+        })
+        .collect();
+    let settings = QpSettings {
+        method,
+        ..QpSettings::default()
+    };
+    let mut qp = ElasticQp::new(NlpDims::new(n, me, mi), settings);
+    qp.set_hessian(&hessian, 0.0);
+    qp.set_gradient(&gradient);
+    qp.set_jacobians(&jac_eq, &jac_ineq);
+    qp.set_constraint_values(&c_eq, &c_ineq);
+    qp.set_step_box(&vec![-0.2; n], &vec![0.2; n]);
+    qp.set_penalty(1e3);
+    (qp, gradient)
 }
 
 /// The MPC's NLP of a first single-support step (Subject 2, stance foot flat at a Table 4.1
