@@ -87,7 +87,7 @@
 //!
 //! [`QpMethod::DenseInteriorPoint`] solves the same QP with `ipm`: the elastic slacks are
 //! eliminated row by row and each iteration factorises one dense n×n matrix; in the MPC's
-//! QPs (n = 33–41, up to 190 rows) an iteration costs about 36 µs instead of Clarabel's
+//! QPs (n = 33–41, up to 190 rows) an iteration costs about 33–36 µs instead of Clarabel's
 //! 214 µs and a QP needs 14.5 iterations on average instead of 21.4 (BENCHMARKS.md).
 
 mod dense;
