@@ -543,7 +543,7 @@ impl<'a> PeriodController<'a> {
     /// Diagnostic and test hook: the NLP of a first step from `state`, at its warm start with
     /// every coefficient moved by a seeded pseudo-random offset of up to ±`offset_nm` (N·m),
     /// checked against central differences. Returns the worst relative errors, worst first
-    /// (see [`finite_difference_errors`]), or `None` when the point does not evaluate.
+    /// (see `finite_difference_errors`), or `None` when the point does not evaluate.
     pub fn derivative_check(
         &mut self,
         state: &PlantState,
