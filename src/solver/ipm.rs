@@ -30,8 +30,11 @@
 //! a positive definite n×n system (H is positive definite after the SQP's convexification;
 //! the box terms are positive in any case), solved by Cholesky. The iteration is Mehrotra's
 //! predictor–corrector (Nocedal & Wright, *Numerical Optimization*, 2nd ed., §16.6, Algorithm
-//! 16.4, for convex QP; §14.2 for the step rules), one factorisation and two solves per
-//! iteration, a common primal-dual step with fraction to the boundary 0.995.
+//! 16.4, for convex QP; §14.2 for the step rules): per iteration one factorisation and two
+//! directions (each a solve and one refinement step, four when M had to be regularised), a
+//! common primal-dual step with fraction to the boundary 0.995. A variable whose box has no
+//! width (l = u) is fixed: its Newton row is Δd_j = 0 and its box multipliers come from
+//! stationarity at the end.
 //!
 //! The start is feasible for the linear equations: d₀ is 0 moved inside the box,
 //! t₀ = max(Ad₀ + b, 0) + 1, w₀ = t₀ − (Ad₀ + b), y₀ = z₀ = (ρ + ε t₀)/2, and the box
@@ -39,9 +42,12 @@
 //! margin. Newton steps keep the linear residuals at rounding level, so the duality gap is
 //! the complementarity sum.
 //!
-//! Stopping, as Clarabel decides (its `DefaultInfo`, the same `tol_feas`, `tol_gap_abs`,
-//! `tol_gap_rel`): the absolute or the relative gap within tolerance and both residuals
-//! within `tol_feas` relative to the data and iterates. Near the end the weights D and π/v
+//! Stopping, by a test like Clarabel's (its `DefaultInfo`) with the same `tol_feas`,
+//! `tol_gap_abs`, `tol_gap_rel`: the absolute or the relative gap within tolerance and both
+//! residuals within `tol_feas` relative to the data and iterates — measured in max-norms
+//! of this formulation's residuals and iterates (Clarabel: 2-norms of its own), the
+//! relative gap over max(1, |primal objective|) (Clarabel: the smaller of the primal and
+//! dual objectives). Near the end the weights D and π/v
 //! span 10²⁰ and more, and the residuals of the back-substituted multipliers can stall a
 //! little above 1e-9 while the gap keeps falling; once the gap is met and three iterations
 //! have not halved the worst ratio to its tolerance, the solve returns its best iterate,
@@ -101,6 +107,9 @@ pub(crate) struct ElasticData<'a> {
 const REDUCED_TOL_GAP: f64 = 5e-5;
 const REDUCED_TOL_FEAS: f64 = 1e-4;
 
+/// A box narrower than this (relative to max(1, |l|, |u|)) fixes its variable.
+const FIXED_WIDTH: f64 = 1e-9;
+
 /// Relative residuals and gaps of an iterate.
 #[derive(Clone, Copy, Debug)]
 struct IpmError {
@@ -159,9 +168,10 @@ pub(crate) struct DenseIpm {
     /// H (row-major n×n, full) and g.
     h: Vec<f64>,
     g: Vec<f64>,
-    /// The box l ≤ d ≤ u.
+    /// The box l ≤ d ≤ u (a fixed variable's widened), and which variables are fixed.
     lower: Vec<f64>,
     upper: Vec<f64>,
+    fixed: Vec<bool>,
     /// The reduced matrix (row-major, lower triangle) and its regularised Cholesky factor.
     reduced: Vec<f64>,
     m: Vec<f64>,
@@ -229,8 +239,15 @@ fn shifted_products(x: &[f64], dx: &[f64], y: &[f64], dy: &[f64], alpha: f64) ->
         .sum()
 }
 
+/// max |vᵢ|, NaN if any entry is NaN (`f64::max` would drop it).
 fn inf_norm(v: &[f64]) -> f64 {
-    v.iter().fold(0.0_f64, |m, x| m.max(x.abs()))
+    v.iter().fold(0.0_f64, |m, x| {
+        if x.is_nan() || m.is_nan() {
+            f64::NAN
+        } else {
+            m.max(x.abs())
+        }
+    })
 }
 
 impl DenseIpm {
@@ -247,6 +264,7 @@ impl DenseIpm {
             g: v(n),
             lower: v(n),
             upper: v(n),
+            fixed: vec![false; n],
             reduced: v(n * n),
             m: v(n * n),
             d: v(n),
@@ -292,6 +310,14 @@ impl DenseIpm {
     /// Solve; the solution is read with [`write_solution`](Self::write_solution).
     pub(crate) fn solve(&mut self, data: &ElasticData, limits: IpmLimits) -> (IpmOutcome, u32) {
         let start = Instant::now();
+        let box_ok = data
+            .lower
+            .iter()
+            .zip(data.upper)
+            .all(|(l, u)| l.is_finite() && u.is_finite() && l <= u);
+        if !box_ok {
+            return (IpmOutcome::NumericalError, 0);
+        }
         self.load(data);
         let rho = data.slack_cost;
         let eps = data.slack_regularization;
@@ -467,8 +493,10 @@ impl DenseIpm {
             z[n + i] = self.t[i];
             z[n + me + i] = self.t[me + i];
             y[i] = self.y[i] - self.y[me + i];
-            y[me + mi + 2 * n + i] = self.z[i];
-            y[me + mi + 2 * n + me + i] = self.z[me + i];
+            // The multipliers of s⁺ ≥ 0 and s⁻ ≥ 0 in the unsplit form: ρ + εs⁺ − λ and
+            // ρ + εs⁻ + λ, i.e. z⁺ + y⁻ and z⁻ + y⁺.
+            y[me + mi + 2 * n + i] = self.z[i] + self.y[me + i];
+            y[me + mi + 2 * n + me + i] = self.z[me + i] + self.y[i];
         }
         for (k, &r) in data.kept.iter().enumerate() {
             let row = 2 * me + k;
@@ -478,6 +506,15 @@ impl DenseIpm {
         }
         y[me + mi..me + mi + n].copy_from_slice(&self.pu);
         y[me + mi + n..me + mi + 2 * n].copy_from_slice(&self.pl);
+        // A fixed variable's box multipliers: π_u − π_l = −(H d + g + Aᵀy)_j, each ≥ 0.
+        for j in (0..n).filter(|&j| self.fixed[j]) {
+            let mut q = self.g[j] + dot(&self.h[j * n..(j + 1) * n], &self.d);
+            for i in 0..self.rows {
+                q += self.a[i * n + j] * self.y[i];
+            }
+            y[me + mi + j] = (-q).max(0.0);
+            y[me + mi + n + j] = q.max(0.0);
+        }
     }
 
     /// Copy the data into the workspace: the elastic rows [J_eq; −J_eq; J_ineq(kept)].
@@ -490,6 +527,7 @@ impl DenseIpm {
             "more elastic rows than the workspace holds"
         );
         self.rows = rows;
+        self.has_best = false;
         for i in 0..me {
             let src = &data.jac_eq[i * n..(i + 1) * n];
             self.a[i * n..(i + 1) * n].copy_from_slice(src);
@@ -521,10 +559,22 @@ impl DenseIpm {
             }
         }
         for j in 0..n {
-            let (l, u) = (data.lower[j], data.upper[j]);
-            // d₀: 0 moved at least a tenth of the box width inside it.
-            let margin = 0.1 * (u - l).max(0.0);
-            self.d[j] = 0.0_f64.clamp(l + margin, u - margin).clamp(l, u);
+            let (mut l, mut u) = (data.lower[j], data.upper[j]);
+            // A variable whose box has (nearly) no width is fixed at its middle: the box is
+            // widened by 1 on both sides (so its pair stays inactive, π → 0) and its
+            // Newton row is Δd_j = 0; its box multipliers are recovered at the end
+            // (`write_solution`). Without this, v → 0 with π ~ μ/v would grow without
+            // bound and π_u − π_l lose all precision.
+            self.fixed[j] = u - l <= FIXED_WIDTH * l.abs().max(u.abs()).max(1.0);
+            if self.fixed[j] {
+                let middle = 0.5 * (l + u);
+                (l, u) = (middle - 1.0, middle + 1.0);
+                self.d[j] = middle;
+            } else {
+                // d₀: 0 moved a tenth of the box width inside it.
+                let margin = 0.1 * (u - l);
+                self.d[j] = 0.0_f64.max(l + margin).min(u - margin);
+            }
             self.vu[j] = u - self.d[j];
             self.vl[j] = self.d[j] - l;
             self.upper[j] = u;
@@ -588,6 +638,11 @@ impl DenseIpm {
         for j in 0..n {
             self.r_u[j] = self.d[j] - self.upper[j] + self.vu[j];
             self.r_l[j] = self.lower[j] - self.d[j] + self.vl[j];
+            if self.fixed[j] {
+                // Stationarity in a fixed variable is met by its box multipliers, set at
+                // the end.
+                self.r_d[j] = 0.0;
+            }
         }
     }
 
@@ -640,6 +695,14 @@ impl DenseIpm {
                     *mij += wi * aj;
                 }
             }
+        }
+        // A fixed variable's row and column: Δd_j = 0.
+        for j in (0..n).filter(|&j| self.fixed[j]) {
+            reduced[j * n..j * n + j].fill(0.0);
+            for i in j + 1..n {
+                reduced[i * n + j] = 0.0;
+            }
+            reduced[j * n + j] = 1.0;
         }
         let largest = (0..n).fold(1.0_f64, |a, i| a.max(reduced[i * n + i]));
         if !largest.is_finite() {
@@ -713,6 +776,9 @@ impl DenseIpm {
             for (r, a) in self.rhs.iter_mut().zip(&self.a[k * n..(k + 1) * n]) {
                 *r -= a * gk;
             }
+        }
+        for j in (0..n).filter(|&j| self.fixed[j]) {
+            self.rhs[j] = 0.0;
         }
         self.dd.copy_from_slice(&self.rhs);
         cholesky_solve(&self.m, n, &mut self.dd);

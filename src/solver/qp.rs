@@ -119,8 +119,9 @@ enum Loaded {
     Feasibility,
 }
 
-/// The elastic SQP subproblem for one [`NlpDims`], solved by Clarabel (see the module
-/// documentation for the formulation and layout).
+/// The elastic SQP subproblem for one [`NlpDims`], solved by Clarabel or by the dense interior
+/// point of `solver::ipm` ([`QpSettings::method`]; see the module documentation for the
+/// formulation and layout).
 ///
 /// Set the data with the `set_*` methods (they only write into the full-size buffers), then
 /// call [`solve`](Self::solve) or [`solve_feasibility`](Self::solve_feasibility). The step and
@@ -317,7 +318,7 @@ impl ElasticQp {
             step_upper: vec![1.0; n],
             reduced: None,
             dense: None,
-            dense_kept: Vec::new(),
+            dense_kept: Vec::with_capacity(mi),
             dirty: Dirty::default(),
             builds: 0,
             z: vec![0.0; n + 2 * me + mi],
@@ -335,7 +336,8 @@ impl ElasticQp {
         self.dims
     }
 
-    /// How many times a Clarabel solver was created (1 after the first solve; more after
+    /// How many times a Clarabel solver (or the dense interior point's workspace, once) was
+    /// created (1 after the first solve; more after
     /// [`invalidate`](Self::invalidate), a failed data update or a new set of kept rows).
     pub fn builds(&self) -> usize {
         self.builds
@@ -350,7 +352,7 @@ impl ElasticQp {
         (n * (n + 1) / 2 + slacks, n * (me + k + 2) + 2 * slacks)
     }
 
-    /// Inequality rows given to Clarabel in the last solve (all before the first).
+    /// Inequality rows given to the QP solver in the last solve (all before the first).
     pub fn kept_rows(&self) -> usize {
         match (&self.reduced, &self.dense) {
             (Some(r), _) => r.kept.len(),
@@ -726,7 +728,9 @@ impl ElasticQp {
             IpmOutcome::InsufficientProgress => QpStatus::InsufficientProgress,
             IpmOutcome::NumericalError => QpStatus::NumericalError,
         };
-        if (status.is_solved() || status.is_inexact()) && !self.z.iter().all(|v| v.is_finite()) {
+        if (status.is_solved() || status.is_inexact())
+            && !self.z.iter().chain(&self.y).all(|v| v.is_finite())
+        {
             status = QpStatus::NumericalError;
         }
         self.dense_kept = kept;
@@ -805,7 +809,7 @@ mod tests {
     /// definite H of condition ~10³, two equalities, rows of which some are violated at
     /// d = 0 and some cannot be met inside the box (so the elastic slacks are used), a
     /// trust-region box with some variables at a bound (l = 0 or u = 0).
-    fn random_qp(qp: &mut ElasticQp, rng: &mut Lcg, penalty: f64) {
+    fn random_qp(qp: &mut ElasticQp, rng: &mut Lcg, penalty: f64, fixed_half_width: Option<f64>) {
         let NlpDims {
             variables: n,
             equalities: me,
@@ -832,7 +836,9 @@ mod tests {
                 }
             })
             .collect();
-        let upper: Vec<f64> = (0..n)
+        // Variables 1, 6, … end at 0 above, 3, 8, … at 0 below; variable 10's box is
+        // 0.05 ± `fixed_half_width` when given.
+        let mut upper: Vec<f64> = (0..n)
             .map(|j| {
                 if j % 5 == 1 {
                     0.0
@@ -841,7 +847,7 @@ mod tests {
                 }
             })
             .collect();
-        let lower: Vec<f64> = (0..n)
+        let mut lower: Vec<f64> = (0..n)
             .map(|j| {
                 if j % 5 == 3 {
                     0.0
@@ -850,6 +856,9 @@ mod tests {
                 }
             })
             .collect();
+        if let Some(half) = fixed_half_width {
+            (lower[10], upper[10]) = (0.05 - half, 0.05 + half);
+        }
         qp.set_hessian(&h, 0.0);
         qp.set_gradient(&g);
         qp.set_jacobians(&jac_eq, &jac_ineq);
@@ -859,8 +868,9 @@ mod tests {
     }
 
     /// The dense interior point solves the same QPs as Clarabel: the step (unique, H
-    /// positive definite), the elastic slacks and the multipliers agree to 1e-6 relative,
-    /// in the penalty and the feasibility variant, with and without screening.
+    /// positive definite), the elastic slacks and the multipliers (λ, μ, the net box
+    /// multipliers, those of the slacks' bounds) agree to 1e-6 relative, in the penalty and
+    /// the feasibility variant, with and without screening.
     #[test]
     fn dense_interior_point_matches_clarabel() {
         let dims = NlpDims::new(12, 2, 40);
@@ -881,10 +891,25 @@ mod tests {
                 };
                 let mut qp = ElasticQp::new(dims, settings);
                 let mut local = Lcg(seed);
-                random_qp(&mut qp, &mut local, penalty);
+                random_qp(&mut qp, &mut local, penalty, None);
                 let penalty_info = qp.solve();
                 let penalty_solution = (qp.primal().to_vec(), qp.ineq_multipliers().to_vec());
-                let equality = qp.eq_multipliers().to_vec();
+                // λ, the net box multipliers π_u − π_l (the pair itself is not unique for a
+                // fixed variable) and the multipliers of the slacks' own bounds.
+                let n = dims.variables;
+                let net_box = qp
+                    .upper_box_multipliers()
+                    .iter()
+                    .zip(qp.lower_box_multipliers())
+                    .map(|(u, l)| u - l);
+                let slack_bounds = qp.y[dims.equalities + dims.inequalities + 2 * n..].to_vec();
+                let equality: Vec<f64> = qp
+                    .eq_multipliers()
+                    .iter()
+                    .copied()
+                    .chain(net_box)
+                    .chain(slack_bounds)
+                    .collect();
                 let feasibility_info = qp.solve_feasibility();
                 assert!(penalty_info.status.is_solved(), "{trial} {method:?}");
                 assert!(feasibility_info.status.is_solved(), "{trial} {method:?}");
@@ -1018,6 +1043,37 @@ mod tests {
             close(*a, *b);
         }
         assert!(mu[1..11].iter().all(|m| *m == 0.0));
+    }
+
+    /// A variable with a zero-width box (l = u) is fixed by the dense interior point; its
+    /// solution matches Clarabel's on the box widened to ±1e-8 (a problem with an interior)
+    /// to within what the width allows, the net box multiplier included.
+    #[test]
+    fn dense_interior_point_fixes_a_zero_width_variable() {
+        let dims = NlpDims::new(12, 2, 40);
+        for seed in [3, 11, 29] {
+            let solve = |method, half| {
+                let settings = QpSettings {
+                    method,
+                    ..QpSettings::default()
+                };
+                let mut qp = ElasticQp::new(dims, settings);
+                random_qp(&mut qp, &mut Lcg(seed), 1e2, Some(half));
+                assert!(qp.solve().status.is_solved(), "{method:?} {half}");
+                let net = qp.upper_box_multipliers()[10] - qp.lower_box_multipliers()[10];
+                (qp.primal().to_vec(), net)
+            };
+            let (z_ref, net_ref) = solve(QpMethod::Clarabel, 1e-8);
+            let (z, net) = solve(QpMethod::DenseInteriorPoint, 0.0);
+            assert_eq!(z[10], 0.05);
+            for (a, b) in z.iter().zip(&z_ref) {
+                assert!((a - b).abs() < 1e-6, "seed {seed}: primal {a} vs {b}");
+            }
+            assert!(
+                (net - net_ref).abs() < 1e-4 * (1.0 + net_ref.abs()),
+                "seed {seed}: net box multiplier {net} vs {net_ref}"
+            );
+        }
     }
 
     #[test]

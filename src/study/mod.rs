@@ -1100,7 +1100,7 @@ fn summary_markdown(
             "The thesis compared the targets over double support only; its cycle had no real toe-off or heel strike.",
         ),
         StudyKind::Strides => (
-            "Five strides of Subjects 1, 2 and 4, normal and with the right rigid AFO (issue 6's cases), each under nearly equal inputs: its double-support upward-velocity target moved by a few 1e-6 m/s (about 1e-9 of the objective; by default 0, +1e-6, -1e-6 and +2e-6 m/s, other offsets with `--offsets`; the detail below lists each input's). A stride counts when all four periods end by their events with no fall and no stumble (a step under `mpc.stumble_step_fraction` of the target); it is within the bounds when it also meets every single-cycle acceptance bound.",
+            "Five strides of Subjects 1, 2 and 4, normal and with the right rigid AFO (issue 6's cases), each under nearly equal inputs: its double-support upward-velocity target moved by small offsets (by default 0, +1e-6, -1e-6 and +2e-6 m/s, about 1e-9 of the objective; other offsets with `--offsets`; the detail below lists each input's). A stride counts when all four periods end by their events with no fall and no stumble (a step under `mpc.stumble_step_fraction` of the target); it is within the bounds when it also meets every single-cycle acceptance bound.",
             "The thesis never completed one cycle.",
         ),
         StudyKind::Laguerre => (
