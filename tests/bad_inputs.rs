@@ -425,6 +425,23 @@ fn study_refuses_an_existing_out_folder_without_force() {
     std::fs::remove_dir_all(&tmp).unwrap();
 }
 
+/// `gait ARGS` exits 2 saying every needle on stderr, and `out_dir` does not appear.
+fn assert_rejected_writing_nothing(args: &[&str], needles: &[&str], out_dir: &Path) {
+    let needles: Vec<String> = needles.iter().map(|n| n.to_string()).collect();
+    let out = gait(args);
+    let problems = rejected_problems(&out, &needles);
+    assert!(
+        problems.is_empty(),
+        "gait {args:?}:\n{}",
+        problems.join("\n")
+    );
+    assert!(
+        !out_dir.exists(),
+        "gait {args:?} wrote {}",
+        out_dir.display()
+    );
+}
+
 /// `gait study --offsets`: only the strides study takes them, each within ±1e-3 m/s; a bad
 /// list exits 2 naming the option, before any case runs, and writes nothing.
 #[test]
@@ -450,15 +467,7 @@ fn study_rejects_bad_offsets_with_status_2() {
             vec!["--offsets"],
         ),
     ] {
-        let needles: Vec<String> = needles.iter().map(|n| n.to_string()).collect();
-        let out = gait(&args);
-        let problems = rejected_problems(&out, &needles);
-        assert!(
-            problems.is_empty(),
-            "gait {args:?}:\n{}",
-            problems.join("\n")
-        );
-        assert!(!out_dir.exists(), "gait {args:?} wrote {o}");
+        assert_rejected_writing_nothing(&args, &needles, &out_dir);
     }
     std::fs::remove_dir_all(&tmp).unwrap();
 }
@@ -507,14 +516,7 @@ fn simulate_rejects_bad_arguments_with_status_2() {
         ),
         (vec!["simulate", "--bogus", "--out", &o], "--bogus"),
     ] {
-        let out = gait(&args);
-        let problems = rejected_problems(&out, &[needle.to_string()]);
-        assert!(
-            problems.is_empty(),
-            "gait {args:?}:\n{}",
-            problems.join("\n")
-        );
-        assert!(!out_dir.exists(), "gait {args:?} wrote {o}");
+        assert_rejected_writing_nothing(&args, &[needle], &out_dir);
     }
     std::fs::remove_dir_all(&tmp).unwrap();
 }
