@@ -121,6 +121,15 @@ impl Nlp for Hs71 {
 const HS71_X: [f64; 4] = [1.0, 4.742_999_4, 3.821_150_3, 1.379_408_2];
 const HS71_F: f64 = 17.014_017_3;
 
+/// `r` converged to the HS71 optimum: x within `x_tol`, f within `f_tol`.
+fn assert_at_hs71_optimum(r: &SqpResult, x_tol: f64, f_tol: f64) {
+    assert_eq!(r.stats.status, SqpStatus::Converged);
+    for (x, xs) in r.x.iter().zip(HS71_X) {
+        assert_abs_diff_eq!(*x, xs, epsilon = x_tol);
+    }
+    assert_abs_diff_eq!(r.stats.objective, HS71_F, epsilon = f_tol);
+}
+
 #[test]
 fn hs71_exact_lagrangian_hessian() {
     let mut s = solver();
@@ -131,11 +140,7 @@ fn hs71_exact_lagrangian_hessian() {
         &[1.0, 5.0, 5.0, 1.0],
     );
     report("HS71 (exact Hessian)", &r);
-    assert_eq!(r.stats.status, SqpStatus::Converged);
-    for (x, xs) in r.x.iter().zip(HS71_X) {
-        assert_abs_diff_eq!(*x, xs, epsilon = 1e-5);
-    }
-    assert_abs_diff_eq!(r.stats.objective, HS71_F, epsilon = 1e-6);
+    assert_at_hs71_optimum(&r, 1e-5, 1e-6);
     assert!(r.stats.constraint_violation <= 1e-6);
     // Lower bound on x1 active with a positive multiplier; both constraints active.
     assert!(r.multipliers.lower[0] > 0.1);
@@ -161,11 +166,7 @@ fn hs71_psd_approximation() {
         &[1.0, 5.0, 5.0, 1.0],
     );
     report("HS71 (PSD approximation)", &r);
-    assert_eq!(r.stats.status, SqpStatus::Converged);
-    for (x, xs) in r.x.iter().zip(HS71_X) {
-        assert_abs_diff_eq!(*x, xs, epsilon = 1e-4);
-    }
-    assert_abs_diff_eq!(r.stats.objective, HS71_F, epsilon = 1e-5);
+    assert_at_hs71_optimum(&r, 1e-4, 1e-5);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -1000,11 +1001,7 @@ fn dense_interior_point_reaches_the_same_optima() {
             &[1.0, 5.0, 5.0, 1.0],
         );
         report("HS71, dense interior point", &hs71);
-        assert_eq!(hs71.stats.status, SqpStatus::Converged);
-        for (x, xs) in hs71.x.iter().zip(HS71_X) {
-            assert_abs_diff_eq!(*x, xs, epsilon = 1e-5);
-        }
-        assert_abs_diff_eq!(hs71.stats.objective, HS71_F, epsilon = 1e-6);
+        assert_at_hs71_optimum(&hs71, 1e-5, 1e-6);
 
         let hs35 = dense.solve(&mut Hs35, &[0.5, 0.5, 0.5]);
         assert_eq!(hs35.stats.status, SqpStatus::Converged);

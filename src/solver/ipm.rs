@@ -444,10 +444,10 @@ impl DenseIpm {
         }
     }
 
-    /// Relative residuals and gap of the current iterate, as Clarabel measures them (its
-    /// `DefaultInfo`): primal ‖r_p, r_u, r_l‖ / max(1, ‖b, l, u‖ + ‖d, t, w, v‖), dual
-    /// ‖r_d, r_t‖ / max(1, ‖g‖ + ρ + ‖d, t‖ + ‖y, z, π‖), gap Σ complementarity, relative to
-    /// max(1, |objective|); max-norms.
+    /// Relative residuals and gap of the current iterate, after Clarabel's measures (its
+    /// `DefaultInfo`) in max-norms of this formulation: primal ‖r_p, r_u, r_l‖ /
+    /// max(1, ‖b, l, u‖ + ‖d, t, w, v‖), dual ‖r_d, r_t‖ / max(1, ‖g‖ + ρ + ‖d, t, w, v‖ +
+    /// ‖y, z, π‖), gap Σ complementarity, relative to max(1, |primal objective|).
     fn error(&mut self, rho: f64, eps: f64) -> IpmError {
         self.residuals(rho, eps);
         let m = self.rows;
@@ -585,12 +585,7 @@ impl DenseIpm {
     /// The feasible start described in the module documentation.
     fn initialise(&mut self, rho: f64, eps: f64) {
         let (n, m) = (self.n, self.rows);
-        // Keep the box slacks strictly positive even for a zero-width box.
-        let tiny = 1e-12;
-        for j in 0..n {
-            self.vu[j] = self.vu[j].max(tiny);
-            self.vl[j] = self.vl[j].max(tiny);
-        }
+        // (The box slacks are positive: `load` fixed every variable without box width.)
         for i in 0..m {
             let r = dot(&self.a[i * n..(i + 1) * n], &self.d) + self.b[i];
             self.t[i] = r.max(0.0) + 1.0;

@@ -734,7 +734,6 @@ impl ElasticQp {
             status = QpStatus::NumericalError;
         }
         self.dense_kept = kept;
-        self.dirty = Dirty::default();
         self.last = QpSolveInfo {
             status,
             iterations,
