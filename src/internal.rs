@@ -436,13 +436,13 @@ impl InternalModel {
     /// Velocities: a plastic impact, M(q⁺)(q̇⁺ − q̇) + J(q⁺)ᵀΛ = 0, J(q⁺) q̇⁺ = 0 (for a
     /// state already on the manifold both maps are the identity).
     ///
-    /// `dx` (NX rows of `nz` columns, row-major) is the sensitivity of `x` before the transition
+    /// `dx` (see [`SensitivityColumns`]) is the sensitivity of `x` before the transition
     /// and is replaced by the sensitivity after it, from the implicit-function theorem:
     /// [I + ∂(Jᵀμ)/∂q, Jᵀ; J, 0]·[dq⁺; dμ] = [dq; 0] and
     /// [M, Jᵀ; J, 0]·[dq̇⁺; dΛ] = [M dq̇ − (∂(M a)/∂q + ∂(JᵀΛ)/∂q)·dq⁺; −∂(J q̇⁺)/∂q·dq⁺]
     /// with a = q̇⁺ − q̇; the second derivatives come from the generated
     /// `contact_point_derivatives` and `inverse_dynamics_derivatives`.
-    pub fn transition_with_sensitivity(&self, x: &mut State, dx: Option<(&mut [f64], usize)>) {
+    pub fn transition_with_sensitivity(&self, x: &mut State, dx: Option<SensitivityColumns<'_>>) {
         // The KKT systems are (NQ + nc)-square with nc ≤ MC: stack matrices of each size, so
         // the map allocates nothing (it runs after every RK4 step of every prediction).
         match self.constraint_count() {
@@ -459,7 +459,7 @@ impl InternalModel {
     }
 
     /// [`transition_with_sensitivity`](Self::transition_with_sensitivity) with `N` = NQ + nc.
-    fn transition_sized<const N: usize>(&self, x: &mut State, dx: Option<(&mut [f64], usize)>)
+    fn transition_sized<const N: usize>(&self, x: &mut State, dx: Option<SensitivityColumns<'_>>)
     where
         Const<N>: DimMin<Const<N>, Output = Const<N>>,
     {
@@ -552,10 +552,17 @@ impl InternalModel {
             std::array::from_fn(|r| if r < nc { solution[NQ + r] } else { 0.0 });
         x[..NQ].copy_from_slice(&q);
         x[NQ..].copy_from_slice(&qd);
-        let Some((dx, nz)) = dx else { return };
+        let Some(SensitivityColumns {
+            values: dx,
+            stride: nz,
+            columns,
+        }) = dx
+        else {
+            return;
+        };
         let Some(position_lu) = factor else { return };
         // --- sensitivities, one column of dx at a time (each column's systems involve only
-        // that column).
+        // that column; the zero columns from `columns` on stay zero).
         // ∂(M a)/∂q = ∂τ/∂q(a) − ∂τ/∂q(0) at zero velocity (the bias part cancels).
         let a: Vector = std::array::from_fn(|i| qd[i] - qd0[i]);
         let (mut with_a, mut without_a, mut unused) =
@@ -585,7 +592,7 @@ impl InternalModel {
             &mut dvel_new,
             &mut djtf_lambda,
         );
-        for c in 0..nz {
+        for c in 0..columns.min(nz) {
             let mut position_rhs = SVector::<f64, N>::zeros();
             for i in 0..NQ {
                 position_rhs[i] = dx[i * nz + c];
@@ -672,6 +679,19 @@ impl InternalModel {
         self.transition_with_sensitivity(x, None);
         true
     }
+}
+
+/// A state sensitivity carried through [`InternalModel::transition_with_sensitivity`]: NX
+/// rows, row i at `values[i * stride..(i + 1) * stride]`; only the first `columns` columns
+/// are transformed — the caller guarantees that the others are zero, and the map (linear in
+/// each column) keeps them zero.
+pub struct SensitivityColumns<'a> {
+    /// NX × `stride` values, row-major.
+    pub values: &'a mut [f64],
+    /// Row length.
+    pub stride: usize,
+    /// How many leading columns may be non-zero.
+    pub columns: usize,
 }
 
 /// Splits a state into (q, q̇).

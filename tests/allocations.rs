@@ -5,7 +5,7 @@
 mod common;
 
 use gaitmpc::actuation::JointVector;
-use gaitmpc::internal::{Evaluation, InternalModel, NX, join};
+use gaitmpc::internal::{Evaluation, InternalModel, NX, SensitivityColumns, join};
 use gaitmpc::model::{NQ, eom, eom::Topology};
 use gaitmpc::solver::{ElasticQp, NlpDims, QpMethod, QpSettings};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -87,7 +87,14 @@ fn internal_model_steps_allocate_nothing() {
         let mut evaluation = Evaluation::default();
         let count = allocations(|| {
             assert!(internal.evaluate(&x, &tau, true, &mut evaluation));
-            internal.transition_with_sensitivity(&mut x, Some((&mut sensitivity, columns)));
+            internal.transition_with_sensitivity(
+                &mut x,
+                Some(SensitivityColumns {
+                    values: &mut sensitivity,
+                    stride: columns,
+                    columns,
+                }),
+            );
         });
         assert_eq!(
             count,

@@ -30,7 +30,7 @@
 //! tangent to the linearised manifold only up to the scheme's local error.)
 
 use crate::actuation::{JointVector, NJ};
-use crate::internal::{Evaluation, InternalModel, NX, State};
+use crate::internal::{Evaluation, InternalModel, NX, SensitivityColumns, State};
 use crate::model::NQ;
 use crate::model::eom::{MAX_CONSTRAINTS as MC, Topology};
 use crate::mpc::law::{ControlLaw, TorqueEvaluation};
@@ -119,6 +119,14 @@ pub struct Rollout {
     scratch: Scratch,
 }
 
+/// Work arrays of the sensitivity recursion. Their columns are in the *work order*
+/// ([`Scratch::order`]): the time variables first, then the coefficients by the start of
+/// their basis function's support. A coefficient's column is exactly zero until its basis
+/// function first differs from zero at a stage time, and the columns become non-zero in that
+/// order, so the recursion only touches a growing prefix of `live` columns (a B-spline plan
+/// over the period leaves about a third of them zero on average over a horizon). Each entry
+/// is computed by the same operations in the same order as with every column, so the results
+/// do not depend on the order or the prefix.
 #[derive(Default)]
 struct Scratch {
     sk: Vec<f64>,
@@ -127,6 +135,13 @@ struct Scratch {
     dk_prev: Vec<f64>,
     acc: Vec<f64>,
     v: Vec<f64>,
+    dl: Vec<f64>,
+    /// Work column → decision-variable column.
+    order: Vec<usize>,
+    /// Decision-variable column → work column.
+    slot: Vec<usize>,
+    /// Work column → basis function index (coefficients) or `usize::MAX` (time variables).
+    function: Vec<usize>,
 }
 
 const A: [f64; 4] = [0.0, 0.5, 0.5, 1.0];
@@ -186,12 +201,44 @@ impl Rollout {
         self.dlambdas.resize(nodes * MC * nz, 0.0);
         self.dtimes.resize(nodes * nz, 0.0);
         let s = &mut self.scratch;
-        s.sk.resize(NX * nz, 0.0);
-        s.dxs.resize(NX * nz, 0.0);
-        s.dk.resize(NX * nz, 0.0);
-        s.dk_prev.resize(NX * nz, 0.0);
-        s.acc.resize(NX * nz, 0.0);
+        for buffer in [&mut s.sk, &mut s.dxs, &mut s.dk, &mut s.dk_prev, &mut s.acc] {
+            buffer.clear();
+            buffer.resize(NX * nz, 0.0);
+        }
+        s.v.clear();
         s.v.resize(NJ * nz, 0.0);
+        s.dl.clear();
+        s.dl.resize(MC * nz, 0.0);
+    }
+
+    /// The work order of the columns (see [`Scratch`]) and the number of time-variable columns,
+    /// which lead it and are live from the start.
+    fn order_columns(&mut self, input: &RolloutInput) -> usize {
+        let nz = self.nz;
+        let functions = input.law.plan.functions();
+        let coefficients = input.active.len().min(nz);
+        let s = &mut self.scratch;
+        s.order.clear();
+        s.order.extend(coefficients..nz);
+        s.order.extend(0..coefficients);
+        let support_start = |c: usize| input.law.plan.basis.support(input.active[c] % functions).0;
+        s.order[nz - coefficients..].sort_unstable_by(|&a, &b| {
+            support_start(a)
+                .total_cmp(&support_start(b))
+                .then(a.cmp(&b))
+        });
+        s.slot.clear();
+        s.slot.resize(nz, 0);
+        s.function.clear();
+        for (p, &c) in s.order.iter().enumerate() {
+            s.slot[c] = p;
+            s.function.push(if c < coefficients {
+                input.active[c] % functions
+            } else {
+                usize::MAX
+            });
+        }
+        nz - coefficients
     }
 
     /// Runs the prediction; with `derivatives`, also every sensitivity.
@@ -200,9 +247,13 @@ impl Rollout {
         let nodes: usize = input.segments.iter().map(|s| s.steps.max(1) + 1).sum();
         self.resize(nodes, nz);
         self.steps.clear();
-        let functions = input.law.plan.functions();
+        // Work columns 0..live may be non-zero (see `Scratch`); the time variables always.
+        let mut live = if derivatives {
+            self.order_columns(input)
+        } else {
+            0
+        };
         let mut x = input.x0;
-        self.scratch.sk.iter_mut().for_each(|v| *v = 0.0);
         let mut eval = Evaluation::default();
         let mut torque = TorqueEvaluation::new();
         let mut node = 0usize;
@@ -225,6 +276,21 @@ impl Rollout {
                 (dte[0].0, dte[0].1 / n_steps as f64),
                 (dts[0].0, -dts[0].1 / n_steps as f64),
             ];
+            // The same pairs in work columns, without the unused (zero) ones.
+            let slot = &self.scratch.slot;
+            let work = |pairs: [(usize, f64); 2]| -> ([(usize, f64); 2], usize) {
+                let mut out = [(0, 0.0); 2];
+                let mut count = 0;
+                for (c, a) in pairs {
+                    if a != 0.0 && derivatives {
+                        out[count] = (slot[c], a);
+                        count += 1;
+                    }
+                }
+                (out, count)
+            };
+            let ((dts_work, dts_count), (dh_work, dh_count)) = (work(dts), work(dh));
+            let (dts_work, dh_work) = (&dts_work[..dts_count], &dh_work[..dh_count]);
             let model = segment.model;
             let mut k_prev: State = [0.0; NX];
             for k in 0..=n_steps {
@@ -242,8 +308,12 @@ impl Rollout {
                     for &(c, a) in &dh {
                         row[c] += k as f64 * a;
                     }
-                    self.dstates[node * NX * nz..(node + 1) * NX * nz]
-                        .copy_from_slice(&self.scratch.sk);
+                    let Scratch { sk, order, .. } = &self.scratch;
+                    scatter_rows(
+                        sk,
+                        order,
+                        &mut self.dstates[node * NX * nz..(node + 1) * NX * nz],
+                    );
                     self.scratch.acc.iter_mut().for_each(|v| *v = 0.0);
                 }
                 let last = k == n_steps;
@@ -286,31 +356,46 @@ impl Rollout {
                             dk_prev,
                             acc,
                             v,
+                            dl,
+                            order,
+                            function,
+                            ..
                         } = &mut self.scratch;
+                        // A coefficient's column comes alive at the first stage where its
+                        // basis function is non-zero (with it every earlier one in the order).
+                        if let Some(last_nonzero) = (live..nz)
+                            .rev()
+                            .find(|&p| torque.basis_values[function[p]] != 0.0)
+                        {
+                            live = last_nonzero + 1;
+                        }
                         // ∂x_s/∂z.
                         for i in 0..NX {
-                            for c in 0..nz {
-                                let mut value = sk[i * nz + c];
-                                if s > 0 {
-                                    value += A[s] * h * dk_prev[i * nz + c];
-                                }
-                                dxs[i * nz + c] = value;
-                            }
+                            let row = i * nz..i * nz + live;
                             if s > 0 {
-                                for &(c, a) in &dh {
-                                    dxs[i * nz + c] += A[s] * a * k_prev[i];
+                                for ((value, sk), dk) in dxs[row.clone()]
+                                    .iter_mut()
+                                    .zip(&sk[row.clone()])
+                                    .zip(&dk_prev[row])
+                                {
+                                    *value = sk + A[s] * h * dk;
                                 }
+                                for &(p, a) in dh_work {
+                                    dxs[i * nz + p] += A[s] * a * k_prev[i];
+                                }
+                            } else {
+                                dxs[row.clone()].copy_from_slice(&sk[row]);
                             }
                         }
                         // V = ∂τ/∂x·∂x_s/∂z + ∂τ/∂c + ∂τ/∂t·∂t_s/∂z.
                         // (Row by row, so that the inner loops run along contiguous columns;
                         // each entry still sums its terms in the order of i.)
                         for jn in 0..NJ {
-                            let v_row = &mut v[jn * nz..(jn + 1) * nz];
+                            let v_row = &mut v[jn * nz..jn * nz + live];
                             v_row.fill(0.0);
                             for (i, d) in torque.dtau_dx[jn].iter().enumerate() {
                                 if *d != 0.0 {
-                                    let src = &dxs[i * nz..(i + 1) * nz];
+                                    let src = &dxs[i * nz..i * nz + live];
                                     for (value, x) in v_row.iter_mut().zip(src) {
                                         *value += d * x;
                                     }
@@ -318,58 +403,62 @@ impl Rollout {
                             }
                             let rate = torque.dtau_dt[jn];
                             if rate != 0.0 {
-                                for &(c, a) in &dts {
-                                    v[jn * nz + c] += rate * a;
+                                for &(p, a) in dts_work {
+                                    v[jn * nz + p] += rate * a;
                                 }
-                                for &(c, a) in &dh {
-                                    v[jn * nz + c] += rate * (k as f64 + C[s]) * a;
+                                for &(p, a) in dh_work {
+                                    v[jn * nz + p] += rate * (k as f64 + C[s]) * a;
                                 }
                             }
                         }
-                        for (c, &index) in input.active.iter().enumerate() {
-                            let block = index / functions;
-                            let i = index % functions;
-                            let jn = input.law.roles.mpc[block];
-                            v[jn * nz + c] += torque.basis_values[i];
+                        for p in 0..live {
+                            let i = function[p];
+                            if i != usize::MAX {
+                                let block = input.active[order[p]] / input.law.plan.functions();
+                                let jn = input.law.roles.mpc[block];
+                                v[jn * nz + p] += torque.basis_values[i];
+                            }
                         }
                         // ∂K_s/∂z = A·∂x_s/∂z + B·V, with A's top half [0 I].
                         for i in 0..NQ {
                             let (top, _) = dk.split_at_mut(NQ * nz);
-                            top[i * nz..(i + 1) * nz]
-                                .copy_from_slice(&dxs[(NQ + i) * nz..(NQ + i + 1) * nz]);
+                            top[i * nz..i * nz + live]
+                                .copy_from_slice(&dxs[(NQ + i) * nz..(NQ + i) * nz + live]);
                         }
                         for i in NQ..NX {
-                            let row = &mut dk[i * nz..(i + 1) * nz];
-                            row.iter_mut().for_each(|r| *r = 0.0);
+                            let row = &mut dk[i * nz..i * nz + live];
+                            row.fill(0.0);
                             for (m, a) in eval.dxdot_dx[i].iter().enumerate() {
                                 if *a != 0.0 {
-                                    let src = &dxs[m * nz..(m + 1) * nz];
-                                    for c in 0..nz {
-                                        row[c] += a * src[c];
+                                    let src = &dxs[m * nz..m * nz + live];
+                                    for (value, x) in row.iter_mut().zip(src) {
+                                        *value += a * x;
                                     }
                                 }
                             }
                             for (jn, b) in eval.dxdot_dtau[i].iter().enumerate() {
                                 if *b != 0.0 {
-                                    let src = &v[jn * nz..(jn + 1) * nz];
-                                    for c in 0..nz {
-                                        row[c] += b * src[c];
+                                    let src = &v[jn * nz..jn * nz + live];
+                                    for (value, x) in row.iter_mut().zip(src) {
+                                        *value += b * x;
                                     }
                                 }
                             }
                         }
                         if s == 0 {
                             // Node outputs: torque and λ sensitivities.
-                            self.dtorques[node * NJ * nz..(node + 1) * NJ * nz]
-                                .copy_from_slice(&v[..NJ * nz]);
-                            let dl = &mut self.dlambdas[node * MC * nz..(node + 1) * MC * nz];
+                            scatter_rows(
+                                v,
+                                order,
+                                &mut self.dtorques[node * NJ * nz..(node + 1) * NJ * nz],
+                            );
                             for r in 0..MC {
-                                let dl_row = &mut dl[r * nz..(r + 1) * nz];
+                                let dl_row = &mut dl[r * nz..r * nz + live];
                                 dl_row.fill(0.0);
                                 for i in 0..NX {
                                     let d = eval.dlambda_dx[r][i];
                                     if d != 0.0 {
-                                        let src = &dxs[i * nz..(i + 1) * nz];
+                                        let src = &dxs[i * nz..i * nz + live];
                                         for (value, x) in dl_row.iter_mut().zip(src) {
                                             *value += d * x;
                                         }
@@ -377,20 +466,26 @@ impl Rollout {
                                 }
                                 for jn in 0..NJ {
                                     let b = eval.dlambda_dtau[r][jn];
-                                    let src = &v[jn * nz..(jn + 1) * nz];
+                                    let src = &v[jn * nz..jn * nz + live];
                                     for (value, x) in dl_row.iter_mut().zip(src) {
                                         *value += b * x;
                                     }
                                 }
                             }
+                            scatter_rows(
+                                dl,
+                                order,
+                                &mut self.dlambdas[node * MC * nz..(node + 1) * MC * nz],
+                            );
                         }
                         if !last {
                             for i in 0..NX {
-                                for c in 0..nz {
-                                    acc[i * nz + c] += B[s] * h * dk[i * nz + c];
+                                let row = i * nz..i * nz + live;
+                                for (total, d) in acc[row.clone()].iter_mut().zip(&dk[row]) {
+                                    *total += B[s] * h * d;
                                 }
-                                for &(c, a) in &dh {
-                                    acc[i * nz + c] += B[s] * a * eval.xdot[i];
+                                for &(p, a) in dh_work {
+                                    acc[i * nz + p] += B[s] * a * eval.xdot[i];
                                 }
                             }
                             std::mem::swap(dk, dk_prev);
@@ -423,17 +518,39 @@ impl Rollout {
                     }
                 }
                 // Back onto the manifold by the closest-point map, differentiated exactly.
-                let sensitivity = derivatives.then_some((&mut self.scratch.sk[..], nz));
-                model.transition_with_sensitivity(&mut x, sensitivity);
+                model.transition_with_sensitivity(&mut x, self.scratch.live_columns(nz, live));
             }
             // The next segment starts where this one ends; carry the state onto its manifold.
             if let Some(next) = input.segments.get(j + 1) {
-                let sensitivity = derivatives.then_some((&mut self.scratch.sk[..], nz));
-                next.model.transition_with_sensitivity(&mut x, sensitivity);
+                next.model
+                    .transition_with_sensitivity(&mut x, self.scratch.live_columns(nz, live));
             }
             t_start = segment.end_time;
             start_column = segment.end_column;
         }
         Ok(())
+    }
+}
+
+impl Scratch {
+    /// The state sensitivity's first `live` work columns, for the transition map (none
+    /// without derivatives).
+    fn live_columns(&mut self, nz: usize, live: usize) -> Option<SensitivityColumns<'_>> {
+        (nz > 0).then(|| SensitivityColumns {
+            values: &mut self.sk[..],
+            stride: nz,
+            columns: live,
+        })
+    }
+}
+
+/// Rows of `nz` work columns into rows of decision-variable columns: `to[r·nz + order[p]] =
+/// from[r·nz + p]`.
+fn scatter_rows(from: &[f64], order: &[usize], to: &mut [f64]) {
+    let nz = order.len();
+    for (to_row, from_row) in to.chunks_exact_mut(nz).zip(from.chunks_exact(nz)) {
+        for (&c, &value) in order.iter().zip(from_row) {
+            to_row[c] = value;
+        }
     }
 }
