@@ -1042,14 +1042,19 @@ fn write_plots(
     } else {
         "first_period"
     };
+    // The strides study: the six cases of its first input (the others are nearly equal
+    // inputs of the same cases; their outcomes are in the table).
+    let first_input = |o: &CaseOutcome| parameter(o, "input").is_none_or(|input| input == "0");
     let shown: Vec<&CaseOutcome> = shown
         .into_iter()
         .filter(|o| o.compared_span == span_key)
+        .filter(|o| kind != StudyKind::Strides || first_input(o))
         .take(10)
         .collect();
     if shown.is_empty() {
         return Ok(written);
     }
+    let labels: Vec<String> = shown.iter().map(|o| plot_label(kind, o)).collect();
     let span = span_key.replace('_', " ");
     let percent: Vec<f64> = (0..=100).map(f64::from).collect();
     for (joint, name) in [(0usize, "hip"), (1, "knee"), (2, "ankle")] {
@@ -1057,10 +1062,10 @@ fn write_plots(
             .iter()
             .map(|o| o.compared_angles.iter().map(|a| a[joint]).collect())
             .collect();
-        let series: Vec<(&str, &[f64])> = shown
+        let series: Vec<(&str, &[f64])> = labels
             .iter()
             .zip(&values)
-            .map(|(o, v)| (o.name.as_str(), v.as_slice()))
+            .map(|(label, v)| (label.as_str(), v.as_slice()))
             .collect();
         let stem = format!("right_{name}");
         crate::plots::line_plot(
@@ -1075,6 +1080,31 @@ fn write_plots(
         written.push(format!("plots/{stem}.png"));
     }
     Ok(written)
+}
+
+/// A case's parameter value by name.
+fn parameter<'a>(outcome: &'a CaseOutcome, name: &str) -> Option<&'a str> {
+    outcome
+        .parameters
+        .iter()
+        .find(|(key, _)| key == name)
+        .map(|(_, value)| value.as_str())
+}
+
+/// A case's legend entry: its name, and for the strides study its subject, condition and
+/// upward-velocity offset (the input it ran).
+fn plot_label(kind: StudyKind, outcome: &CaseOutcome) -> String {
+    match (
+        kind,
+        parameter(outcome, "subject"),
+        parameter(outcome, "condition"),
+        parameter(outcome, "upward_velocity_offset_mps"),
+    ) {
+        (StudyKind::Strides, Some(subject), Some(condition), Some(offset)) => {
+            format!("{subject} {condition}, offset {offset} m/s")
+        }
+        _ => outcome.name.clone(),
+    }
 }
 
 /// `summary.md`: what the study asks, the thesis's answer, a table of the cases, the plots,
@@ -1405,6 +1435,28 @@ mod tests {
         assert!(
             trajectory_difference(&case("first_stride", 6.0), &case("first_period", 0.0)).is_nan()
         );
+    }
+
+    /// A strides case's legend names its subject, condition and input offset; other
+    /// studies' cases their name.
+    #[test]
+    fn strides_plot_labels_name_the_input() {
+        let case = CaseOutcome {
+            name: "subject1_normal_input1".into(),
+            parameters: vec![
+                ("subject".into(), "subject1".into()),
+                ("condition".into(), "normal".into()),
+                ("input".into(), "1".into()),
+                ("upward_velocity_offset_mps".into(), "0.000003".into()),
+            ],
+            ..Default::default()
+        };
+        assert_eq!(
+            plot_label(StudyKind::Strides, &case),
+            "subject1 normal, offset 0.000003 m/s"
+        );
+        assert_eq!(parameter(&case, "input"), Some("1"));
+        assert_eq!(plot_label(StudyKind::Ic, &case), "subject1_normal_input1");
     }
 
     /// The strides study: the six cases under each input, whole strides with the stumble
