@@ -425,6 +425,39 @@ fn study_refuses_an_existing_out_folder_without_force() {
     std::fs::remove_dir_all(&tmp).unwrap();
 }
 
+/// `--force` replaces only folders gait wrote: a non-empty folder without the run's
+/// `summary.json` (or the study's `study.csv`) is refused with status 2 before anything runs,
+/// and every file in it stays.
+#[test]
+fn force_does_not_replace_a_folder_gait_did_not_write() {
+    for (args, kind) in [
+        (&["simulate", "--no-plots"][..], "run"),
+        (&["study", "laguerre"][..], "study"),
+    ] {
+        let tmp = scratch("force_foreign");
+        let out_dir = tmp.join("data");
+        std::fs::create_dir_all(out_dir.join("sub")).unwrap();
+        std::fs::write(out_dir.join("sub/thesis.docx"), "my thesis\n").unwrap();
+        let out_arg = out_dir.to_string_lossy().into_owned();
+        let mut full: Vec<&str> = args.to_vec();
+        full.extend(["--out", &out_arg, "--force", "-q"]);
+        let out = gait(&full);
+        let needles = [out_arg.clone(), format!("not a gait {kind} folder")];
+        let problems = rejected_problems(&out, &needles);
+        assert!(problems.is_empty(), "{args:?}: {}", problems.join("\n"));
+        assert_eq!(
+            std::fs::read_to_string(out_dir.join("sub/thesis.docx")).unwrap(),
+            "my thesis\n"
+        );
+        assert_eq!(
+            entries(&tmp),
+            ["data"],
+            "something was written beside the folder"
+        );
+        std::fs::remove_dir_all(&tmp).unwrap();
+    }
+}
+
 /// `gait ARGS` exits 2 saying every needle on stderr, and `out_dir` does not appear.
 fn assert_rejected_writing_nothing(args: &[&str], needles: &[&str], out_dir: &Path) {
     let needles: Vec<String> = needles.iter().map(|n| n.to_string()).collect();

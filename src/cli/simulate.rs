@@ -73,6 +73,7 @@ pub fn load_inputs(args: &SimulateArgs) -> Result<(Inputs, PathBuf), CliError> {
             out.display()
         )));
     }
+    run::check_replaceable(&out, run::RUN_FOLDER).map_err(|e| CliError::Input(e.to_string()))?;
     Ok((
         Inputs::new(subject, condition, config, args.strides as usize),
         out,

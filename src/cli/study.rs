@@ -2,6 +2,7 @@
 
 use super::CliError;
 use gaitmpc::mpc::MpcConfig;
+use gaitmpc::run;
 use gaitmpc::study::{self, StudyKind};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -83,6 +84,7 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
             out.display()
         )));
     }
+    run::check_replaceable(&out, run::STUDY_FOLDER).map_err(|e| CliError::Input(e.to_string()))?;
     let offsets = match (&args.offsets, kind) {
         (None, _) => study::STRIDE_STUDY_OFFSETS_MPS.to_vec(),
         (Some(_), k) if k != StudyKind::Strides => {

@@ -21,6 +21,12 @@ pub enum RunFolderError {
     /// The folder exists and `force` was not given.
     #[error("{0} exists already (use --force to replace it)")]
     Exists(PathBuf),
+    /// The folder exists, is not empty and was not written by gait: `--force` does not
+    /// replace it.
+    #[error(
+        "{0}: not a gait {1} folder (it is not empty and has no {2}); --force replaces only folders gait wrote: choose another --out"
+    )]
+    NotReplaceable(PathBuf, &'static str, &'static str),
     /// A file system operation failed.
     #[error("{path}: {source}")]
     Io {
@@ -459,12 +465,40 @@ pub fn write_run_folder(
     if dir.exists() && !force {
         return Err(RunFolderError::Exists(dir.to_path_buf()));
     }
+    check_replaceable(dir, RUN_FOLDER)?;
     write_whole(
         dir,
         "run",
         |path, source| io_error(path)(source),
         |staging| fill(staging, prepared, outcome),
     )
+}
+
+/// What marks a folder as gait's: its kind and the file every such folder holds.
+pub type FolderKind = (&'static str, &'static str);
+
+/// A run folder holds `summary.json`.
+pub const RUN_FOLDER: FolderKind = ("run", "summary.json");
+
+/// A study folder holds `study.csv`.
+pub const STUDY_FOLDER: FolderKind = ("study", "study.csv");
+
+/// Whether `--force` may replace `dir`: it does not exist, is an empty folder, or holds the
+/// file that marks a folder of `kind` (so a mistyped `--out ~/data --force` cannot delete a
+/// user's files).
+pub fn check_replaceable(dir: &Path, kind: FolderKind) -> Result<(), RunFolderError> {
+    if !dir.is_dir() || dir.join(kind.1).is_file() {
+        return Ok(());
+    }
+    let mut entries = std::fs::read_dir(dir).map_err(io_error(dir))?;
+    if entries.next().is_none() {
+        return Ok(());
+    }
+    Err(RunFolderError::NotReplaceable(
+        dir.to_path_buf(),
+        kind.0,
+        kind.1,
+    ))
 }
 
 /// Writes the folder `dir` whole: `fill` writes into a hidden sibling

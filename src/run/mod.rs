@@ -20,7 +20,10 @@ use crate::subject::{
 };
 use serde::Serialize;
 
-pub use folder::{RunFolderError, default_run_dir, write_run_folder, write_whole};
+pub use folder::{
+    FolderKind, RUN_FOLDER, RunFolderError, STUDY_FOLDER, check_replaceable, default_run_dir,
+    write_run_folder, write_whole,
+};
 
 /// What a simulation is asked to do.
 #[derive(Clone, Debug)]
