@@ -42,7 +42,7 @@ enum Command {
         /// The run folder.
         run_dir: PathBuf,
     },
-    /// Benchmarks of the generated dynamics and one MPC step.
+    /// Benchmarks: the generated dynamics, the internal model, one MPC step and its QP, and a full cycle (`--quick` skips the cycle).
     Bench(cli::bench::BenchArgs),
 }
 

@@ -341,6 +341,28 @@ fn walk_ratio_relation_round_trips() {
     assert!((DOUBLE_SUPPORT_FRACTION - 0.10).abs() < 1e-12);
 }
 
+/// `[targets]`: a speed alone there gives the step length by the walk ratio (not the
+/// measured step, which belongs to the measured speed), a step length alone the speed; both
+/// absent, the measured gait gives both.
+#[test]
+fn a_configured_speed_alone_gives_the_step_by_the_walk_ratio() {
+    let measured = prepared("subject2", MpcConfig::default_preset());
+    assert!((measured.targets.step_length_m - 0.71).abs() < 1e-12);
+    let mut config = MpcConfig::default_preset();
+    config.targets.speed_mps = Some(1.1);
+    let from_speed = prepared("subject2", config);
+    assert!((from_speed.targets.speed_mps - 1.1).abs() < 1e-12);
+    assert!(
+        (from_speed.targets.step_length_m - run::step_length_from_speed(1.1)).abs() < 1e-12,
+        "{}",
+        from_speed.targets.step_length_m
+    );
+    let mut config = MpcConfig::default_preset();
+    config.targets.step_length_m = Some(0.65);
+    let from_step = prepared("subject2", config);
+    assert!((from_step.targets.speed_mps - run::speed_from_step_length(0.65)).abs() < 1e-12);
+}
+
 /// `[targets] upward_velocity_mps`: absent, it comes from normal gait (−0.0086 m/s for
 /// Subject 2); given, it replaces that one, and 0 means exactly 0. The resolved configuration
 /// (what the run folder's config.toml holds) carries the value used.

@@ -144,16 +144,19 @@ pub fn prepare(mut inputs: Inputs) -> Result<Prepared, InputError> {
                 condition.name
             ))
     };
-    let given_step = inputs
-        .config
-        .targets
-        .step_length_m
-        .or_else(|| subject.step_length_m(&measured));
-    let given_speed = inputs
-        .config
-        .targets
-        .speed_mps
-        .or_else(|| subject.walking_speed_mps(&measured));
+    // The configuration's [targets] replace the measured gait as a pair: one of them given
+    // there, the other follows by the walk ratio (not from the measured gait, which would
+    // pair a new speed with the old step length); neither, both from the measured gait.
+    let configured = &inputs.config.targets;
+    let (given_step, given_speed) =
+        if configured.step_length_m.is_some() || configured.speed_mps.is_some() {
+            (configured.step_length_m, configured.speed_mps)
+        } else {
+            (
+                subject.step_length_m(&measured),
+                subject.walking_speed_mps(&measured),
+            )
+        };
     let (step_length_m, speed_mps, step_source) = match (given_step, given_speed) {
         (Some(step), Some(speed)) => (step, speed, TargetSource::Given),
         (None, Some(speed)) => (

@@ -459,7 +459,16 @@ pub(crate) fn parse_subject(file: &str, text: &str) -> Result<Subject, InputErro
     if super::tomlpath::is_effectively_empty(text) {
         return Err(InputError::new(file, InputErrorKind::Empty));
     }
-    let raw: SubjectFile = toml::from_str(text).map_err(|e| ctx.toml_error(&e))?;
+    let raw: SubjectFile = toml::from_str(text).map_err(|e| {
+        let error = ctx.toml_error(&e);
+        match (
+            error.kind,
+            error.field.as_deref().and_then(missing_field_hint),
+        ) {
+            (InputErrorKind::MissingField, Some(hint)) => error.allowed(hint),
+            _ => error,
+        }
+    })?;
     let mut subject = Subject {
         id: raw.id,
         name: raw.name,
@@ -475,6 +484,25 @@ pub(crate) fn parse_subject(file: &str, text: &str) -> Result<Subject, InputErro
     };
     subject.warnings = validate(&subject)?;
     Ok(subject)
+}
+
+/// Allowed standing height (m) and body mass (kg) of a subject.
+const HEIGHT_RANGE_M: (f64, f64) = (1.0, 2.3);
+const MASS_RANGE_KG: (f64, f64) = (20.0, 250.0);
+
+/// What a missing measurement may be written as: height and mass are required numbers; the
+/// other measurements and the demographics may be `"n/a"` (then estimated, or not used).
+fn missing_field_hint(field: &str) -> Option<String> {
+    match field {
+        "anthropometry.height_m" => Some(format_range(HEIGHT_RANGE_M.0, HEIGHT_RANGE_M.1, "m")),
+        "anthropometry.mass_kg" => Some(format_range(MASS_RANGE_KG.0, MASS_RANGE_KG.1, "kg")),
+        f if f.starts_with("anthropometry.") || f.starts_with("demographics.") => Some(
+            "a value, or \"n/a\" when it was not measured (measurements are then estimated \
+             from height)"
+                .into(),
+        ),
+        _ => None,
+    }
 }
 
 fn validate(s: &Subject) -> Result<Vec<String>, InputError> {
@@ -501,8 +529,9 @@ fn validate(s: &Subject) -> Result<Vec<String>, InputError> {
     }
 
     let a = &s.anthropometry;
-    check_range(ctx, "anthropometry.height_m", a.height_m, 1.0, 2.3, "m")?;
-    check_range(ctx, "anthropometry.mass_kg", a.mass_kg, 20.0, 250.0, "kg")?;
+    let ((h_lo, h_hi), (m_lo, m_hi)) = (HEIGHT_RANGE_M, MASS_RANGE_KG);
+    check_range(ctx, "anthropometry.height_m", a.height_m, h_lo, h_hi, "m")?;
+    check_range(ctx, "anthropometry.mass_kg", a.mass_kg, m_lo, m_hi, "kg")?;
     let h = a.height_m;
     let opt = |field: &str, v: Avail<f64>, lo: f64, hi: f64, unit: &str| match v {
         Avail::Value(x) => check_range(ctx, &format!("anthropometry.{field}"), x, lo, hi, unit),
@@ -685,7 +714,7 @@ fn check_proportion(
     let (lo, hi) = LENGTH_ERROR_BAND;
     check_range(ctx, field, value, lo * expected, hi * expected, "m").map_err(|e| {
         e.detail(format!(
-            "{lo}..{hi} × Winter's {what} × height {height} m (tolerance: see LENGTH_ERROR_BAND)"
+            "{lo}..{hi} × Winter's {what} × height {height} m (a value outside is taken for a unit error or a typo)"
         ))
     })?;
     let (wlo, whi) = LENGTH_WARNING_BAND;

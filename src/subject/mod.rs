@@ -153,7 +153,15 @@ pub fn load_subject(path_or_builtin: &str) -> Result<Subject, InputError> {
     {
         return builtin_subject(path_or_builtin);
     }
-    let text = read_text(path_or_builtin)?;
+    let text = read_text(path_or_builtin).map_err(|e| {
+        not_found_hint(
+            e,
+            &format!(
+                "a subject file, or a built-in subject: {}",
+                builtin_subject_names().join(", ")
+            ),
+        )
+    })?;
     anthropometry::parse_subject(path_or_builtin, &text)
 }
 
@@ -176,8 +184,24 @@ pub fn load_condition(name_or_path: &str) -> Result<Condition, InputError> {
     if BUILTIN_CONDITIONS.iter().any(|(n, _, _)| *n == key) {
         return builtin_condition(name_or_path);
     }
-    let text = read_text(name_or_path)?;
+    let text = read_text(name_or_path).map_err(|e| {
+        not_found_hint(
+            e,
+            &format!(
+                "a condition file, or a built-in condition: {}",
+                builtin_condition_names().join(", ")
+            ),
+        )
+    })?;
     condition::parse_condition(name_or_path, &text)
+}
+
+/// A file that cannot be read may be a mistyped built-in name: say what is allowed.
+fn not_found_hint(error: InputError, allowed: &str) -> InputError {
+    match error.kind {
+        InputErrorKind::Io => error.allowed(allowed),
+        _ => error,
+    }
 }
 
 fn parse_defaults(file: &str, text: &str) -> Result<Defaults, InputError> {

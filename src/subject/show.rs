@@ -127,7 +127,7 @@ pub fn show(subject: &Subject, condition: &Condition, options: &ParameterOptions
         ("knee_diameter_m", raw.knee_diameter_m),
     ] {
         let text = v.value().map_or("n/a (not used by the model)".into(), |x| {
-            format!("{x:>9.4} m")
+            format!("{x:>9.4} m   measured (anthropometry.{name}; not used by the model)")
         });
         let _ = writeln!(out, "    {name:<32} {text}");
     }
