@@ -454,6 +454,27 @@ fn force_does_not_replace_a_folder_gait_did_not_write() {
             ["data"],
             "something was written beside the folder"
         );
+        // A folder holding only a `summary.json` or `study.csv` of its own is not gait's.
+        std::fs::write(out_dir.join("summary.json"), "{}\n").unwrap();
+        std::fs::write(out_dir.join("study.csv"), "mine\n").unwrap();
+        let problems = rejected_problems(&gait(&full), &needles);
+        assert!(problems.is_empty(), "{args:?}: {}", problems.join("\n"));
+        assert_eq!(entries(&out_dir), ["study.csv", "sub", "summary.json"]);
+        // A file is never replaced, and nothing is left beside it.
+        let file = tmp.join("notes.txt");
+        std::fs::write(&file, "notes\n").unwrap();
+        let file_arg = file.to_string_lossy().into_owned();
+        let mut on_file: Vec<&str> = args.to_vec();
+        on_file.extend(["--out", &file_arg, "--force", "-q"]);
+        let needles = [file_arg.clone(), "is not a folder".to_string()];
+        let problems = rejected_problems(&gait(&on_file), &needles);
+        assert!(problems.is_empty(), "{args:?}: {}", problems.join("\n"));
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "notes\n");
+        assert_eq!(
+            entries(&tmp),
+            ["data", "notes.txt"],
+            "a partial folder was left"
+        );
         std::fs::remove_dir_all(&tmp).unwrap();
     }
 }

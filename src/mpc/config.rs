@@ -423,7 +423,8 @@ pub struct ConstraintSettings {
     pub torque_limits: bool,
 }
 
-/// Targets; absent values come from the subject (measured step length, speed).
+/// Targets. Step length and speed both absent: the subject's measured gait gives them; one
+/// of them given: the other follows by the walk ratio (`run::prepare`).
 #[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Targets {

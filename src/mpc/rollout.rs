@@ -126,7 +126,8 @@ pub struct Rollout {
 /// order, so the recursion only touches a growing prefix of `live` columns (a B-spline plan
 /// over the period leaves about a third of them zero on average over a horizon). Each entry
 /// is computed by the same operations in the same order as with every column, so the results
-/// do not depend on the order or the prefix.
+/// do not depend on the order or the prefix — up to the sign of zero: a column that never
+/// comes alive stays +0.0 where the full computation could leave −0.0.
 #[derive(Default)]
 struct Scratch {
     sk: Vec<f64>,

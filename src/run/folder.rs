@@ -24,9 +24,12 @@ pub enum RunFolderError {
     /// The folder exists, is not empty and was not written by gait: `--force` does not
     /// replace it.
     #[error(
-        "{0}: not a gait {1} folder (it is not empty and has no {2}); --force replaces only folders gait wrote: choose another --out"
+        "{0}: not a gait {1} folder (it is not empty and lacks {2}); --force replaces only folders gait wrote: choose another --out"
     )]
-    NotReplaceable(PathBuf, &'static str, &'static str),
+    NotReplaceable(PathBuf, &'static str, String),
+    /// The path exists and is not a folder.
+    #[error("{0}: exists and is not a folder")]
+    NotAFolder(PathBuf),
     /// A file system operation failed.
     #[error("{path}: {source}")]
     Io {
@@ -474,20 +477,26 @@ pub fn write_run_folder(
     )
 }
 
-/// What marks a folder as gait's: its kind and the file every such folder holds.
-pub type FolderKind = (&'static str, &'static str);
+/// What marks a folder as gait's: its kind and the files every such folder holds.
+pub type FolderKind = (&'static str, &'static [&'static str]);
 
-/// A run folder holds `summary.json`.
-pub const RUN_FOLDER: FolderKind = ("run", "summary.json");
+/// A run folder holds `summary.json` and `config.toml` (both always written).
+pub const RUN_FOLDER: FolderKind = ("run", &["summary.json", "config.toml"]);
 
-/// A study folder holds `study.csv`.
-pub const STUDY_FOLDER: FolderKind = ("study", "study.csv");
+/// A study folder holds `study.csv` and `study.json`.
+pub const STUDY_FOLDER: FolderKind = ("study", &["study.csv", "study.json"]);
 
-/// Whether `--force` may replace `dir`: it does not exist, is an empty folder, or holds the
+/// Whether `--force` may replace `dir`: it does not exist, is an empty folder, or holds every
 /// file that marks a folder of `kind` (so a mistyped `--out ~/data --force` cannot delete a
-/// user's files).
+/// user's files); an existing file that is not a folder is never replaced.
 pub fn check_replaceable(dir: &Path, kind: FolderKind) -> Result<(), RunFolderError> {
-    if !dir.is_dir() || dir.join(kind.1).is_file() {
+    if !dir.exists() {
+        return Ok(());
+    }
+    if !dir.is_dir() {
+        return Err(RunFolderError::NotAFolder(dir.to_path_buf()));
+    }
+    if kind.1.iter().all(|marker| dir.join(marker).is_file()) {
         return Ok(());
     }
     let mut entries = std::fs::read_dir(dir).map_err(io_error(dir))?;
@@ -497,7 +506,7 @@ pub fn check_replaceable(dir: &Path, kind: FolderKind) -> Result<(), RunFolderEr
     Err(RunFolderError::NotReplaceable(
         dir.to_path_buf(),
         kind.0,
-        kind.1,
+        kind.1.join(" and "),
     ))
 }
 
@@ -531,10 +540,17 @@ pub fn write_whole<T, E>(
             return Err(e);
         }
     };
-    if dir.exists() {
-        std::fs::remove_dir_all(dir).map_err(|e| io_error(dir, e))?;
+    // On a failure here the staged copy goes too: nothing half-written is left beside `dir`.
+    let replaced = if dir.exists() {
+        std::fs::remove_dir_all(dir)
+    } else {
+        Ok(())
     }
-    std::fs::rename(&staging, dir).map_err(|e| io_error(dir, e))?;
+    .and_then(|()| std::fs::rename(&staging, dir));
+    if let Err(e) = replaced {
+        let _ = std::fs::remove_dir_all(&staging);
+        return Err(io_error(dir, e));
+    }
     Ok(written)
 }
 

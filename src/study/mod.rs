@@ -904,6 +904,9 @@ pub fn write(
     outcomes: &[CaseOutcome],
     region: Option<&Region>,
 ) -> std::io::Result<String> {
+    // Only a folder a study wrote is replaced (see `run::check_replaceable`).
+    run::check_replaceable(dir, run::STUDY_FOLDER)
+        .map_err(|e| std::io::Error::new(std::io::ErrorKind::AlreadyExists, e.to_string()))?;
     // Into a hidden sibling first, renamed over `dir` at the end: nothing half-written.
     run::write_whole(
         dir,
@@ -1036,19 +1039,22 @@ fn write_plots(
         })
         .filter(|o| !o.compared_angles.is_empty())
         .collect();
+    // The strides study: the six cases of its first input (the others are nearly equal
+    // inputs of the same cases; their outcomes are in the table).
+    let first_input = |o: &CaseOutcome| parameter(o, "input").is_none_or(|input| input == "0");
+    let shown: Vec<&CaseOutcome> = shown
+        .into_iter()
+        .filter(|o| kind != StudyKind::Strides || first_input(o))
+        .collect();
     // One span per plot: the first stride where any case walked one, else the first period.
     let span_key = if shown.iter().any(|o| o.compared_span == "first_stride") {
         "first_stride"
     } else {
         "first_period"
     };
-    // The strides study: the six cases of its first input (the others are nearly equal
-    // inputs of the same cases; their outcomes are in the table).
-    let first_input = |o: &CaseOutcome| parameter(o, "input").is_none_or(|input| input == "0");
     let shown: Vec<&CaseOutcome> = shown
         .into_iter()
         .filter(|o| o.compared_span == span_key)
-        .filter(|o| kind != StudyKind::Strides || first_input(o))
         .take(10)
         .collect();
     if shown.is_empty() {

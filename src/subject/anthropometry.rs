@@ -496,11 +496,14 @@ fn missing_field_hint(field: &str) -> Option<String> {
     match field {
         "anthropometry.height_m" => Some(format_range(HEIGHT_RANGE_M.0, HEIGHT_RANGE_M.1, "m")),
         "anthropometry.mass_kg" => Some(format_range(MASS_RANGE_KG.0, MASS_RANGE_KG.1, "kg")),
-        f if f.starts_with("anthropometry.") || f.starts_with("demographics.") => Some(
-            "a value, or \"n/a\" when it was not measured (measurements are then estimated \
-             from height)"
+        f if f.starts_with("anthropometry.") => Some(
+            "a value, or \"n/a\" when it was not measured (then estimated: `gait subject show` \
+             says how)"
                 .into(),
         ),
+        f if f.starts_with("demographics.") => {
+            Some("a value, or \"n/a\" when it was not recorded".into())
+        }
         _ => None,
     }
 }
