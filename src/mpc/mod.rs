@@ -1275,6 +1275,78 @@ impl Recorder for IntervalRecorder {
 mod tests {
     use super::*;
 
+    /// The prediction's sensitivities over the live prefix of columns (`rollout::Scratch`)
+    /// equal those with every column carried from the start, entry for entry (compared with
+    /// `==`, so +0.0 and −0.0 count as equal), in the NLP's gradient, Gauss–Newton Hessian
+    /// and constraint Jacobians: Subject 2's first double support and a single support from
+    /// the first Table 4.1 pose (with the heel-off switch), at perturbed points.
+    #[test]
+    fn live_sensitivity_columns_equal_all_columns() {
+        use crate::cycle::{self, CYCLE};
+        use crate::run::{self, Inputs};
+        use crate::solver::{EvalLevel, Nlp, NlpEval};
+        let subject = crate::subject::builtin_subject("subject2").expect("builtin subject");
+        let condition = crate::subject::builtin_condition("normal").expect("normal condition");
+        let mut config = MpcConfig::default_preset();
+        config.mpc.single_support_switches = true;
+        let prepared =
+            run::prepare(Inputs::new(subject, condition, config, 1)).expect("inputs resolve");
+        let single_support =
+            crate::study::first_table_4_1_toe_off(&prepared).expect("a reachable pose");
+        for (period, state) in [(0, &prepared.initial), (1, &single_support)] {
+            let (kind, lead) = CYCLE[period];
+            let mut controller = cycle::period_controller(
+                &prepared.plant,
+                &prepared.inputs.config,
+                &prepared.targets,
+                state,
+                kind,
+                lead,
+            );
+            let (setup, law, x0, active) = controller.first_step_parts(state);
+            let coefficients = active.len();
+            // A problem per mode (a problem caches its last prediction).
+            let mut evaluations = Vec::new();
+            for all in [false, true] {
+                let mut problem = MpcProblem::new(
+                    &setup,
+                    &prepared.inputs.config,
+                    &controller.internal,
+                    &law,
+                    state.t,
+                    x0,
+                    active.clone(),
+                );
+                let mut z = problem.initial_point();
+                for (k, value) in z.iter_mut().take(coefficients).enumerate() {
+                    *value += 3.0 * ((k as f64) * 0.7).sin();
+                }
+                let mut out = NlpEval::new(problem.dims());
+                problem.rollout.all_columns_live = all;
+                problem
+                    .evaluate(&z, EvalLevel::ValuesAndDerivatives, &mut out)
+                    .expect("the point evaluates");
+                evaluations.push(out);
+            }
+            let (live, all) = (&evaluations[0], &evaluations[1]);
+            let live_columns_zero = live.jac_ineq.iter().filter(|v| **v == 0.0).count();
+            assert!(live_columns_zero > 0, "no zero sensitivities to skip");
+            for (name, a, b) in [
+                ("gradient", &live.gradient, &all.gradient),
+                ("hessian", &live.hessian, &all.hessian),
+                ("jac_eq", &live.jac_eq, &all.jac_eq),
+                ("jac_ineq", &live.jac_ineq, &all.jac_ineq),
+            ] {
+                let differing = a.iter().zip(b.iter()).filter(|(x, y)| x != y).count();
+                assert_eq!(
+                    differing, 0,
+                    "period {period}: {name} differs in {differing} entries"
+                );
+            }
+            assert_eq!(live.objective, all.objective);
+        }
+    }
+
     /// A plan whose event is less than a minimum horizon away is held (the plant is left to
     /// reach its event); once the plant has run a whole control window past the planned
     /// event without it, the plan is stale and is re-planned to an event at least a minimum

@@ -116,6 +116,8 @@ pub struct Rollout {
     pub dtimes: Vec<f64>,
     /// Step of each segment (s).
     pub steps: Vec<f64>,
+    /// Every column live from the start (the reference the live prefix is tested against).
+    pub(crate) all_columns_live: bool,
     scratch: Scratch,
 }
 
@@ -250,7 +252,12 @@ impl Rollout {
         self.steps.clear();
         // Work columns 0..live may be non-zero (see `Scratch`); the time variables always.
         let mut live = if derivatives {
-            self.order_columns(input)
+            let time_columns = self.order_columns(input);
+            if self.all_columns_live {
+                nz
+            } else {
+                time_columns
+            }
         } else {
             0
         };
