@@ -145,6 +145,8 @@ struct Scratch {
     slot: Vec<usize>,
     /// Work column → basis function index (coefficients) or `usize::MAX` (time variables).
     function: Vec<usize>,
+    /// Work column → the joint its coefficient drives (unused for time variables).
+    joint: Vec<usize>,
 }
 
 const A: [f64; 4] = [0.0, 0.5, 0.5, 1.0];
@@ -233,13 +235,17 @@ impl Rollout {
         s.slot.clear();
         s.slot.resize(nz, 0);
         s.function.clear();
+        s.joint.clear();
         for (p, &c) in s.order.iter().enumerate() {
             s.slot[c] = p;
-            s.function.push(if c < coefficients {
-                input.active[c] % functions
+            let (function, joint) = if c < coefficients {
+                let index = input.active[c];
+                (index % functions, input.law.roles.mpc[index / functions])
             } else {
-                usize::MAX
-            });
+                (usize::MAX, 0)
+            };
+            s.function.push(function);
+            s.joint.push(joint);
         }
         nz - coefficients
     }
@@ -367,6 +373,7 @@ impl Rollout {
                             dl,
                             order,
                             function,
+                            joint,
                             ..
                         } = &mut self.scratch;
                         // A coefficient's column comes alive at the first stage where its
@@ -403,10 +410,7 @@ impl Rollout {
                             v_row.fill(0.0);
                             for (i, d) in torque.dtau_dx[jn].iter().enumerate() {
                                 if *d != 0.0 {
-                                    let src = &dxs[i * nz..i * nz + live];
-                                    for (value, x) in v_row.iter_mut().zip(src) {
-                                        *value += d * x;
-                                    }
+                                    add_scaled(v_row, *d, &dxs[i * nz..i * nz + live]);
                                 }
                             }
                             let rate = torque.dtau_dt[jn];
@@ -422,9 +426,7 @@ impl Rollout {
                         for p in 0..live {
                             let i = function[p];
                             if i != usize::MAX {
-                                let block = input.active[order[p]] / input.law.plan.functions();
-                                let jn = input.law.roles.mpc[block];
-                                v[jn * nz + p] += torque.basis_values[i];
+                                v[joint[p] * nz + p] += torque.basis_values[i];
                             }
                         }
                         // ∂K_s/∂z = A·∂x_s/∂z + B·V, with A's top half [0 I].
@@ -438,18 +440,12 @@ impl Rollout {
                             row.fill(0.0);
                             for (m, a) in eval.dxdot_dx[i].iter().enumerate() {
                                 if *a != 0.0 {
-                                    let src = &dxs[m * nz..m * nz + live];
-                                    for (value, x) in row.iter_mut().zip(src) {
-                                        *value += a * x;
-                                    }
+                                    add_scaled(row, *a, &dxs[m * nz..m * nz + live]);
                                 }
                             }
                             for (jn, b) in eval.dxdot_dtau[i].iter().enumerate() {
                                 if *b != 0.0 {
-                                    let src = &v[jn * nz..jn * nz + live];
-                                    for (value, x) in row.iter_mut().zip(src) {
-                                        *value += b * x;
-                                    }
+                                    add_scaled(row, *b, &v[jn * nz..jn * nz + live]);
                                 }
                             }
                         }
@@ -466,18 +462,12 @@ impl Rollout {
                                 for i in 0..NX {
                                     let d = eval.dlambda_dx[r][i];
                                     if d != 0.0 {
-                                        let src = &dxs[i * nz..i * nz + live];
-                                        for (value, x) in dl_row.iter_mut().zip(src) {
-                                            *value += d * x;
-                                        }
+                                        add_scaled(dl_row, d, &dxs[i * nz..i * nz + live]);
                                     }
                                 }
                                 for jn in 0..NJ {
                                     let b = eval.dlambda_dtau[r][jn];
-                                    let src = &v[jn * nz..jn * nz + live];
-                                    for (value, x) in dl_row.iter_mut().zip(src) {
-                                        *value += b * x;
-                                    }
+                                    add_scaled(dl_row, b, &v[jn * nz..jn * nz + live]);
                                 }
                             }
                             scatter_rows(
@@ -549,6 +539,13 @@ impl Scratch {
             stride: nz,
             columns: live,
         })
+    }
+}
+
+/// dst += a·src, entry by entry (the recursion's row update).
+fn add_scaled(dst: &mut [f64], a: f64, src: &[f64]) {
+    for (value, x) in dst.iter_mut().zip(src) {
+        *value += a * x;
     }
 }
 
