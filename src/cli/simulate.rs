@@ -67,12 +67,7 @@ pub fn load_inputs(args: &SimulateArgs) -> Result<(Inputs, PathBuf), CliError> {
             out.display()
         )));
     }
-    if out.exists() && !out.is_dir() {
-        return Err(CliError::Input(format!(
-            "{}: exists and is not a folder",
-            out.display()
-        )));
-    }
+    // A file, or a folder gait did not write, is refused (`--force` or not).
     run::check_replaceable(&out, run::RUN_FOLDER).map_err(|e| CliError::Input(e.to_string()))?;
     Ok((
         Inputs::new(subject, condition, config, args.strides as usize),

@@ -153,15 +153,7 @@ pub fn load_subject(path_or_builtin: &str) -> Result<Subject, InputError> {
     {
         return builtin_subject(path_or_builtin);
     }
-    let text = read_text(path_or_builtin).map_err(|e| {
-        not_found_hint(
-            e,
-            &format!(
-                "a subject file, or a built-in subject: {}",
-                builtin_subject_names().join(", ")
-            ),
-        )
-    })?;
+    let text = read_file_or_name(path_or_builtin, "subject", &builtin_subject_names())?;
     anthropometry::parse_subject(path_or_builtin, &text)
 }
 
@@ -184,24 +176,20 @@ pub fn load_condition(name_or_path: &str) -> Result<Condition, InputError> {
     if BUILTIN_CONDITIONS.iter().any(|(n, _, _)| *n == key) {
         return builtin_condition(name_or_path);
     }
-    let text = read_text(name_or_path).map_err(|e| {
-        not_found_hint(
-            e,
-            &format!(
-                "a condition file, or a built-in condition: {}",
-                builtin_condition_names().join(", ")
-            ),
-        )
-    })?;
+    let text = read_file_or_name(name_or_path, "condition", &builtin_condition_names())?;
     condition::parse_condition(name_or_path, &text)
 }
 
-/// A file that cannot be read may be a mistyped built-in name: say what is allowed.
-fn not_found_hint(error: InputError, allowed: &str) -> InputError {
-    match error.kind {
-        InputErrorKind::Io => error.allowed(allowed),
+/// The text of a `kind` file (subject, condition) that is not one of the built-in `names`;
+/// one that cannot be read may be a mistyped name, so the error says what is allowed.
+fn read_file_or_name(path: &str, kind: &str, names: &[&str]) -> Result<String, InputError> {
+    read_text(path).map_err(|error| match error.kind {
+        InputErrorKind::Io => error.allowed(format!(
+            "a {kind} file, or a built-in {kind}: {}",
+            names.join(", ")
+        )),
         _ => error,
-    }
+    })
 }
 
 fn parse_defaults(file: &str, text: &str) -> Result<Defaults, InputError> {
