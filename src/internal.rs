@@ -592,34 +592,66 @@ impl InternalModel {
             &mut dvel_new,
             &mut djtf_lambda,
         );
-        for c in 0..columns.min(nz) {
-            let mut position_rhs = SVector::<f64, N>::zeros();
-            for i in 0..NQ {
-                position_rhs[i] = dx[i * nz + c];
+        let Some(position) = BlockLu::new(&position_lu) else {
+            return;
+        };
+        let Some(impact) = BlockLu::new(&impact_lu) else {
+            return;
+        };
+        // The velocity right-hand side's coefficient of dq⁺: ∂(M a)/∂q + ∂(JᵀΛ)/∂q.
+        let coupling: [[f64; NQ]; NQ] = std::array::from_fn(|i| {
+            std::array::from_fn(|k| with_a[i][k] - without_a[i][k] + djtf_lambda[i][k])
+        });
+        let columns = columns.min(nz);
+        for first in (0..columns).step_by(BLOCK) {
+            let width = BLOCK.min(columns - first);
+            let mut dpos = [[0.0; BLOCK]; N];
+            for (i, row) in dpos.iter_mut().enumerate().take(NQ) {
+                row[..width].copy_from_slice(&dx[i * nz + first..i * nz + first + width]);
             }
-            let Some(dpos) = position_lu.solve(&position_rhs) else {
-                return;
-            };
-            let dq_new: Vector = std::array::from_fn(|k| dpos[k]);
-            let mut velocity_rhs = SVector::<f64, N>::zeros();
+            position.solve(&mut dpos);
+            // [M dq̇ − (∂(M a)/∂q + ∂(JᵀΛ)/∂q)·dq⁺; −∂(J q̇⁺)/∂q·dq⁺], each entry's terms in
+            // the order of a sequential sum.
+            let mut dvel = [[0.0; BLOCK]; N];
             for i in 0..NQ {
-                let mut value: f64 = (0..NQ).map(|k| mass[i][k] * dx[(NQ + k) * nz + c]).sum();
+                let out = &mut dvel[i];
                 for k in 0..NQ {
-                    value -= (with_a[i][k] - without_a[i][k] + djtf_lambda[i][k]) * dq_new[k];
+                    let velocity = &dx[(NQ + k) * nz + first..(NQ + k) * nz + first + width];
+                    let m = mass[i][k];
+                    if k == 0 {
+                        for (o, &v) in out.iter_mut().zip(velocity) {
+                            *o = m * v;
+                        }
+                    } else {
+                        for (o, &v) in out.iter_mut().zip(velocity) {
+                            *o += m * v;
+                        }
+                    }
                 }
-                velocity_rhs[i] = value;
+                for k in 0..NQ {
+                    let a = coupling[i][k];
+                    for (o, &d) in out.iter_mut().zip(&dpos[k]) {
+                        *o -= a * d;
+                    }
+                }
             }
             for (r, &(point, axis)) in components.iter().enumerate() {
-                velocity_rhs[NQ + r] = -(0..NQ)
-                    .map(|k| dvel_new[2 * point + axis][k] * dq_new[k])
-                    .sum::<f64>();
+                let jacobian = &dvel_new[2 * point + axis];
+                let mut sum = [-0.0; BLOCK];
+                for k in 0..NQ {
+                    for (o, &d) in sum.iter_mut().zip(&dpos[k]) {
+                        *o += jacobian[k] * d;
+                    }
+                }
+                for (o, v) in dvel[NQ + r].iter_mut().zip(sum) {
+                    *o = -v;
+                }
             }
-            let Some(dvel) = impact_lu.solve(&velocity_rhs) else {
-                return;
-            };
+            impact.solve(&mut dvel);
             for i in 0..NQ {
-                dx[i * nz + c] = dq_new[i];
-                dx[(NQ + i) * nz + c] = dvel[i];
+                dx[i * nz + first..i * nz + first + width].copy_from_slice(&dpos[i][..width]);
+                dx[(NQ + i) * nz + first..(NQ + i) * nz + first + width]
+                    .copy_from_slice(&dvel[i][..width]);
             }
         }
     }
@@ -694,6 +726,71 @@ pub struct SensitivityColumns<'a> {
     pub columns: usize,
 }
 
+/// Right-hand sides solved together by [`BlockLu::solve`].
+const BLOCK: usize = 8;
+
+/// nalgebra's LU factors of an N × N matrix, unpacked to solve [`BLOCK`] right-hand sides
+/// at once. Each column goes through exactly the operations of `LU::solve` (the row
+/// interchanges; forward substitution with the unit lower factor, bᵣ ← bᵣ + (−bᵢ)·Lᵣᵢ; back
+/// substitution, bᵢ ← bᵢ / Uᵢᵢ then bᵣ ← bᵣ + (−bᵢ)·Uᵣᵢ), so the results are the same to
+/// the bit; only the loops run across the columns, where they vectorise.
+struct BlockLu<const N: usize> {
+    /// Row r of the permuted right-hand side is row `rows[r]` of the original.
+    rows: [usize; N],
+    lower: [[f64; N]; N],
+    upper: [[f64; N]; N],
+}
+
+impl<const N: usize> BlockLu<N>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    /// The unpacked factors, or `None` when a pivot is zero (where `LU::solve` fails).
+    fn new(lu: &nalgebra::LU<f64, Const<N>, Const<N>>) -> Option<Self> {
+        let mut order = SVector::<f64, N>::from_fn(|i, _| i as f64);
+        lu.p().permute_rows(&mut order);
+        let (l, u) = (lu.l(), lu.u());
+        let factors = Self {
+            rows: std::array::from_fn(|r| order[r] as usize),
+            lower: std::array::from_fn(|r| std::array::from_fn(|c| l[(r, c)])),
+            upper: std::array::from_fn(|r| std::array::from_fn(|c| u[(r, c)])),
+        };
+        (0..N)
+            .all(|i| factors.upper[i][i] != 0.0)
+            .then_some(factors)
+    }
+
+    /// Solves A X = B in place for the columns of `b` (rows of width [`BLOCK`]).
+    fn solve(&self, b: &mut [[f64; BLOCK]; N]) {
+        let original = *b;
+        for (row, &from) in b.iter_mut().zip(&self.rows) {
+            *row = original[from];
+        }
+        for i in 0..N.saturating_sub(1) {
+            let pivot_row = b[i];
+            for r in i + 1..N {
+                let l = self.lower[r][i];
+                for (value, &coefficient) in b[r].iter_mut().zip(&pivot_row) {
+                    *value += -coefficient * l;
+                }
+            }
+        }
+        for i in (0..N).rev() {
+            let diagonal = self.upper[i][i];
+            for value in b[i].iter_mut() {
+                *value /= diagonal;
+            }
+            let pivot_row = b[i];
+            for r in 0..i {
+                let u = self.upper[r][i];
+                for (value, &coefficient) in b[r].iter_mut().zip(&pivot_row) {
+                    *value += -coefficient * u;
+                }
+            }
+        }
+    }
+}
+
 /// Splits a state into (q, q̇).
 pub fn split(x: &State) -> (Vector, Vector) {
     (
@@ -705,4 +802,68 @@ pub fn split(x: &State) -> (Vector, Vector) {
 /// Joins (q, q̇) into a state.
 pub fn join(q: &Vector, qd: &Vector) -> State {
     std::array::from_fn(|i| if i < NQ { q[i] } else { qd[i - NQ] })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A seeded pseudo-random number in [−1, 1).
+    fn uniform(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        2.0 * ((*seed >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+    }
+
+    /// The block solve gives nalgebra's `LU::solve` to the bit, column for column, on
+    /// KKT-shaped matrices (zero lower-right block, so the pivoting interchanges rows).
+    #[test]
+    fn block_lu_solves_like_nalgebra_to_the_bit() {
+        const N: usize = NQ + 3;
+        let mut seed = 7;
+        for _ in 0..20 {
+            let mut matrix = SMatrix::<f64, N, N>::zeros();
+            for i in 0..NQ {
+                for k in 0..NQ {
+                    matrix[(i, k)] = uniform(&mut seed) + if i == k { 3.0 } else { 0.0 };
+                }
+                for r in NQ..N {
+                    let v = uniform(&mut seed);
+                    matrix[(i, r)] = v;
+                    matrix[(r, i)] = v;
+                }
+            }
+            let lu = matrix.lu();
+            let block = BlockLu::new(&lu).expect("non-singular");
+            let mut rhs = [[0.0; BLOCK]; N];
+            for row in rhs.iter_mut() {
+                for v in row.iter_mut() {
+                    *v = uniform(&mut seed);
+                }
+            }
+            let mut solved = rhs;
+            block.solve(&mut solved);
+            for c in 0..BLOCK {
+                let column = SVector::<f64, N>::from_fn(|r, _| rhs[r][c]);
+                let expected = lu.solve(&column).expect("solvable");
+                for r in 0..N {
+                    assert_eq!(
+                        solved[r][c].to_bits(),
+                        expected[r].to_bits(),
+                        "row {r} column {c}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// A zero pivot is refused, as `LU::solve` refuses it.
+    #[test]
+    fn block_lu_refuses_a_singular_matrix() {
+        let matrix = SMatrix::<f64, 3, 3>::new(1.0, 2.0, 3.0, 2.0, 4.0, 6.0, 0.0, 0.0, 0.0);
+        let lu = matrix.lu();
+        assert!(lu.solve(&SVector::<f64, 3>::zeros()).is_none());
+        assert!(BlockLu::new(&lu).is_none());
+    }
 }

@@ -320,8 +320,10 @@ fn elastic_qp(method: QpMethod) -> (ElasticQp, Vec<f64>) {
 }
 
 /// The MPC's NLP of a first single-support step (Subject 2, stance foot flat at a Table 4.1
-/// toe-off pose): one evaluation of values and exact derivatives (prediction over the horizon
-/// with forward sensitivities, costs, constraints), and the same per prediction node.
+/// toe-off pose): one evaluation of values only (a line-search trial) and one of values and
+/// exact derivatives (prediction over the horizon with forward sensitivities, costs,
+/// constraints), each also per prediction node. Every timed evaluation runs its prediction
+/// (the points alternate, so the problem's cache of its last prediction never serves one).
 fn single_support_evaluation(prepared: &run::Prepared) -> Vec<Measurement> {
     let Some(state) = gaitmpc::study::first_table_4_1_toe_off(prepared) else {
         return Vec::new();
@@ -335,20 +337,26 @@ fn single_support_evaluation(prepared: &run::Prepared) -> Vec<Measurement> {
         kind,
         lead,
     );
-    let (nodes, _variables, times) = controller.time_evaluations(&state, 31);
-    let full = 1e9 * median(times);
+    let (nodes, _variables, values, derivatives) = controller.time_evaluations(&state, 31);
+    let per_node = |ns: f64| ns / nodes.max(1) as f64;
+    let values = 1e9 * median(values);
+    let derivatives = 1e9 * median(derivatives);
+    let measurement = |name, median_ns| Measurement {
+        name,
+        median_ns,
+        batches: 31,
+        calls_per_batch: 1,
+    };
     vec![
-        Measurement {
-            name: "mpc_ss_nlp_evaluation_with_sensitivities",
-            median_ns: full,
-            batches: 31,
-            calls_per_batch: 1,
-        },
-        Measurement {
-            name: "  per prediction node (RK4 step + sensitivities)",
-            median_ns: full / nodes.max(1) as f64,
-            batches: 31,
-            calls_per_batch: 1,
-        },
+        measurement("mpc_ss_nlp_evaluation_values", values),
+        measurement(
+            "  per prediction node (RK4 step + projection)",
+            per_node(values),
+        ),
+        measurement("mpc_ss_nlp_evaluation_with_sensitivities", derivatives),
+        measurement(
+            "  per prediction node (RK4 step + sensitivities)",
+            per_node(derivatives),
+        ),
     ]
 }

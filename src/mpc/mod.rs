@@ -572,16 +572,21 @@ impl<'a> PeriodController<'a> {
         finite_difference_errors(&mut problem, &z)
     }
 
-    /// Benchmark hook: `repetitions` evaluations, values and exact derivatives, of a first
-    /// step's NLP from `state` (prediction with forward sensitivities, costs, constraints).
-    /// Returns (prediction nodes, variables, wall time of each evaluation in s).
+    /// Benchmark hook: `repetitions` evaluations of a first step's NLP from `state` at each
+    /// level — values only (a line-search trial: prediction, costs, constraints) and values
+    /// with exact derivatives (the prediction with forward sensitivities). The points
+    /// alternate between the initial point and one with every torque coefficient moved by
+    /// 1 mN·m, so no evaluation is served from the problem's cache of its last prediction.
+    /// Returns (prediction nodes, variables, wall times of the values-only evaluations,
+    /// wall times of the evaluations with derivatives, in s).
     pub fn time_evaluations(
         &mut self,
         state: &PlantState,
         repetitions: usize,
-    ) -> (usize, usize, Vec<f64>) {
+    ) -> (usize, usize, Vec<f64>, Vec<f64>) {
         use crate::solver::{EvalLevel, NlpEval};
         let (setup, law, x0, active) = self.first_step_parts(state);
+        let coefficients = active.len();
         let mut problem = MpcProblem::new(
             &setup,
             self.config,
@@ -591,21 +596,30 @@ impl<'a> PeriodController<'a> {
             x0,
             active,
         );
-        let z = problem.initial_point();
+        let start = problem.initial_point();
+        let mut moved = start.clone();
+        for value in moved.iter_mut().take(coefficients) {
+            *value += 1e-3;
+        }
+        let points = [start, moved];
         let dims = problem.dims();
         let mut evaluation = NlpEval::new(dims);
-        let times = (0..repetitions)
-            .map(|_| {
-                let started = Instant::now();
-                let _ = std::hint::black_box(problem.evaluate(
-                    &z,
-                    EvalLevel::ValuesAndDerivatives,
-                    &mut evaluation,
-                ));
-                started.elapsed().as_secs_f64()
-            })
-            .collect();
-        (problem.rollout_nodes(), dims.variables, times)
+        let mut time = |level: EvalLevel| -> Vec<f64> {
+            (0..repetitions)
+                .map(|k| {
+                    let started = Instant::now();
+                    let _ = std::hint::black_box(problem.evaluate(
+                        &points[k % 2],
+                        level,
+                        &mut evaluation,
+                    ));
+                    started.elapsed().as_secs_f64()
+                })
+                .collect()
+        };
+        let values = time(EvalLevel::Values);
+        let derivatives = time(EvalLevel::ValuesAndDerivatives);
+        (problem.rollout_nodes(), dims.variables, values, derivatives)
     }
 
     /// One MPC step at the plant's current state: re-plan and keep or replace the plan. The
