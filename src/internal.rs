@@ -122,6 +122,35 @@ fn cholesky_solve(l: &[[f64; MC]; MC], n: usize, b: &mut [f64]) {
     }
 }
 
+/// [`cholesky_solve`] for every column of `b` (its first `n` rows), each column through the
+/// same operations in the same order, the loops along the rows.
+fn cholesky_solve_columns(l: &[[f64; MC]; MC], n: usize, b: &mut [[f64; COLUMNS]; MC]) {
+    for i in 0..n {
+        let mut row = b[i];
+        for k in 0..i {
+            for (s, &v) in row.iter_mut().zip(&b[k]) {
+                *s -= l[i][k] * v;
+            }
+        }
+        for s in row.iter_mut() {
+            *s /= l[i][i];
+        }
+        b[i] = row;
+    }
+    for i in (0..n).rev() {
+        let mut row = b[i];
+        for k in i + 1..n {
+            for (s, &v) in row.iter_mut().zip(&b[k]) {
+                *s -= l[k][i] * v;
+            }
+        }
+        for s in row.iter_mut() {
+            *s /= l[i][i];
+        }
+        b[i] = row;
+    }
+}
+
 /// Number of right-hand sides of the derivative solve: 18 state and 6 torque columns.
 const COLUMNS: usize = NX + NJ;
 
@@ -321,31 +350,35 @@ impl InternalModel {
         // δq̈ = M⁻¹B₁ + W δλ, δλ = S⁻¹(B₂ − J M⁻¹ B₁).
         let mut minv_b1 = rhs1;
         eom::ltdl_solve_columns(&factor, &mut minv_b1);
+        // (The sums run along rows of all 24 columns at once, each entry's terms in the
+        // order of a sequential sum from −0.0, as `Iterator::sum` adds them.)
         let mut dlambda = [[0.0; COLUMNS]; MC];
         for r in 0..nc {
-            for c in 0..COLUMNS {
-                dlambda[r][c] =
-                    rhs2[r][c] - (0..NQ).map(|i| jac[r][i] * minv_b1[i][c]).sum::<f64>();
+            let mut sum = [-0.0; COLUMNS];
+            for (&j, b1) in jac[r].iter().zip(&minv_b1) {
+                for (total, &value) in sum.iter_mut().zip(b1) {
+                    *total += j * value;
+                }
+            }
+            for ((out, &b2), total) in dlambda[r].iter_mut().zip(&rhs2[r]).zip(sum) {
+                *out = b2 - total;
             }
         }
-        let mut column = [0.0; MC];
-        for c in 0..COLUMNS {
-            for r in 0..nc {
-                column[r] = dlambda[r][c];
-            }
-            cholesky_solve(&schur, nc, &mut column[..nc]);
-            for r in 0..nc {
-                dlambda[r][c] = column[r];
-            }
-        }
+        cholesky_solve_columns(&schur, nc, &mut dlambda);
         for row in out.dxdot_dx.iter_mut() {
             *row = [0.0; NX];
         }
         for i in 0..NQ {
             out.dxdot_dx[i][NQ + i] = 1.0;
             out.dxdot_dtau[i] = [0.0; NJ];
+            let mut sum = [-0.0; COLUMNS];
+            for (&weight, dl) in w[i].iter().zip(&dlambda).take(nc) {
+                for (total, &value) in sum.iter_mut().zip(dl) {
+                    *total += weight * value;
+                }
+            }
             for c in 0..COLUMNS {
-                let v = minv_b1[i][c] + (0..nc).map(|r| w[i][r] * dlambda[r][c]).sum::<f64>();
+                let v = minv_b1[i][c] + sum[c];
                 if c < NX {
                     out.dxdot_dx[NQ + i][c] = v;
                 } else {
