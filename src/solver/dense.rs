@@ -46,12 +46,33 @@ pub(crate) fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
         }
         let ljj = diag.sqrt();
         a[j * n + j] = ljj;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
+        // Column j below the diagonal, four rows at a time: each entry subtracts its terms in
+        // the order of k, as a row-by-row loop does (the same bits), but the four sums are
+        // independent chains that the processor overlaps.
+        let (top, below) = a.split_at_mut((j + 1) * n);
+        let pivot_row = &top[j * n..j * n + j];
+        let mut blocks = below[..(n - j - 1) * n].chunks_exact_mut(4 * n);
+        for block in &mut blocks {
+            let (r0, rest) = block.split_at_mut(n);
+            let (r1, rest) = rest.split_at_mut(n);
+            let (r2, r3) = rest.split_at_mut(n);
+            let mut sums = [r0[j], r1[j], r2[j], r3[j]];
+            for (k, &p) in pivot_row.iter().enumerate() {
+                sums[0] -= r0[k] * p;
+                sums[1] -= r1[k] * p;
+                sums[2] -= r2[k] * p;
+                sums[3] -= r3[k] * p;
             }
-            a[i * n + j] = s / ljj;
+            for (row, sum) in [r0, r1, r2, r3].into_iter().zip(sums) {
+                row[j] = sum / ljj;
+            }
+        }
+        for row in blocks.into_remainder().chunks_exact_mut(n) {
+            let mut sum = row[j];
+            for (&value, &p) in row.iter().zip(pivot_row) {
+                sum -= value * p;
+            }
+            row[j] = sum / ljj;
         }
     }
     true
@@ -121,6 +142,49 @@ mod tests {
         assert!((a[3] - 2f64.sqrt()).abs() < 1e-15);
         let mut b = vec![1.0, 2.0, 2.0, 1.0];
         assert!(!cholesky_in_place(&mut b, 2));
+    }
+
+    /// The four-row blocks give the row-by-row factor to the bit, for every remainder.
+    #[test]
+    fn cholesky_blocks_match_the_row_by_row_factor() {
+        let mut seed = 11u64;
+        let mut uniform = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for n in 1..=13 {
+            let b: Vec<f64> = (0..n * n).map(|_| uniform()).collect();
+            // A = B Bᵀ + n I, symmetric positive definite.
+            let mut a = vec![0.0; n * n];
+            for i in 0..n {
+                for j in 0..n {
+                    a[i * n + j] = (0..n).map(|k| b[i * n + k] * b[j * n + k]).sum::<f64>()
+                        + if i == j { n as f64 } else { 0.0 };
+                }
+            }
+            let mut reference = a.clone();
+            for j in 0..n {
+                let mut diag = reference[j * n + j];
+                for k in 0..j {
+                    diag -= reference[j * n + k] * reference[j * n + k];
+                }
+                let ljj = diag.sqrt();
+                reference[j * n + j] = ljj;
+                for i in j + 1..n {
+                    let mut sum = reference[i * n + j];
+                    for k in 0..j {
+                        sum -= reference[i * n + k] * reference[j * n + k];
+                    }
+                    reference[i * n + j] = sum / ljj;
+                }
+            }
+            assert!(cholesky_in_place(&mut a, n));
+            for (got, want) in a.iter().zip(&reference) {
+                assert_eq!(got.to_bits(), want.to_bits(), "n = {n}");
+            }
+        }
     }
 
     #[test]
