@@ -27,6 +27,36 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
+/// `out[k] = dot(row k of the row-major matrix with rows of length n, v)` for every k <
+/// `out.len()`, each to the bit as [`dot`] gives it (its terms in order, summed from −0.0 as
+/// `Iterator::sum` does); four rows at a time, so the four sums are independent chains.
+pub(crate) fn row_dots(matrix: &[f64], n: usize, v: &[f64], out: &mut [f64]) {
+    let v = &v[..n];
+    let rows = out.len();
+    let mut blocks = matrix[..rows * n].chunks_exact(4 * n);
+    let mut outputs = out.chunks_exact_mut(4);
+    for (block, out4) in (&mut blocks).zip(&mut outputs) {
+        let (r0, rest) = block.split_at(n);
+        let (r1, rest) = rest.split_at(n);
+        let (r2, r3) = rest.split_at(n);
+        let mut sums = [-0.0; 4];
+        for (k, &x) in v.iter().enumerate() {
+            sums[0] += r0[k] * x;
+            sums[1] += r1[k] * x;
+            sums[2] += r2[k] * x;
+            sums[3] += r3[k] * x;
+        }
+        out4.copy_from_slice(&sums);
+    }
+    for (row, value) in blocks
+        .remainder()
+        .chunks_exact(n)
+        .zip(outputs.into_remainder())
+    {
+        *value = dot(row, v);
+    }
+}
+
 /// dᵀ H d for a row-major n×n matrix H.
 pub(crate) fn quadratic_form(h: &[f64], n: usize, d: &[f64]) -> f64 {
     (0..n).map(|i| d[i] * dot(&h[i * n..(i + 1) * n], d)).sum()
@@ -142,6 +172,33 @@ mod tests {
         assert!((a[3] - 2f64.sqrt()).abs() < 1e-15);
         let mut b = vec![1.0, 2.0, 2.0, 1.0];
         assert!(!cholesky_in_place(&mut b, 2));
+    }
+
+    /// `row_dots` gives `dot` of each row to the bit, for every remainder and with zero rows.
+    #[test]
+    fn row_dots_match_dot_to_the_bit() {
+        let mut seed = 5u64;
+        let mut uniform = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let n = 7;
+        let v: Vec<f64> = (0..n).map(|_| uniform()).collect();
+        for rows in 0..=9 {
+            let mut matrix: Vec<f64> = (0..rows * n).map(|_| uniform()).collect();
+            if rows > 1 {
+                // A row of −0.0 · v: its sum's sign of zero must match too.
+                matrix[n..2 * n].fill(-0.0);
+            }
+            let mut out = vec![f64::NAN; rows];
+            row_dots(&matrix, n, &v, &mut out);
+            for (k, value) in out.iter().enumerate() {
+                let want = dot(&matrix[k * n..(k + 1) * n], &v);
+                assert_eq!(value.to_bits(), want.to_bits(), "row {k} of {rows}");
+            }
+        }
     }
 
     /// The four-row blocks give the row-by-row factor to the bit, for every remainder.

@@ -58,7 +58,7 @@
 //!
 //! Nothing is allocated after [`DenseIpm::new`].
 
-use super::dense::{cholesky_in_place, dot};
+use super::dense::{cholesky_in_place, dot, row_dots};
 use std::time::Instant;
 
 /// How a dense interior-point solve ended.
@@ -215,6 +215,8 @@ pub(crate) struct DenseIpm {
     /// Right-hand side of the reduced system and the refinement's residual.
     rhs: Vec<f64>,
     scratch: Vec<f64>,
+    /// A Δd of each row.
+    row_step: Vec<f64>,
     /// Elastic rows of the current problem (2 m_e + kept inequalities).
     rows: usize,
     /// δ of the last factorisation of M + δI.
@@ -300,6 +302,7 @@ impl DenseIpm {
             c_l: v(n),
             rhs: v(n),
             scratch: v(n),
+            row_step: v(rows),
             rows: 0,
             regularization: 0.0,
             best: v(5 * n + 4 * rows),
@@ -617,10 +620,11 @@ impl DenseIpm {
     /// r_d, r_t, r_p, r_u, r_l at the current iterate.
     fn residuals(&mut self, rho: f64, eps: f64) {
         let (n, m) = (self.n, self.rows);
+        row_dots(&self.h, n, &self.d, &mut self.r_d);
         for j in 0..n {
-            self.r_d[j] =
-                self.g[j] + dot(&self.h[j * n..(j + 1) * n], &self.d) + self.pu[j] - self.pl[j];
+            self.r_d[j] = self.g[j] + self.r_d[j] + self.pu[j] - self.pl[j];
         }
+        row_dots(&self.a, n, &self.d, &mut self.r_p[..m]);
         for i in 0..m {
             let row = &self.a[i * n..(i + 1) * n];
             let yi = self.y[i];
@@ -628,7 +632,7 @@ impl DenseIpm {
                 *r += a * yi;
             }
             self.r_t[i] = rho + eps * self.t[i] - self.y[i] - self.z[i];
-            self.r_p[i] = dot(row, &self.d) + self.b[i] - self.t[i] + self.w[i];
+            self.r_p[i] = self.r_p[i] + self.b[i] - self.t[i] + self.w[i];
         }
         for j in 0..n {
             self.r_u[j] = self.d[j] - self.upper[j] + self.vu[j];
@@ -789,8 +793,9 @@ impl DenseIpm {
                 *x += r;
             }
         }
+        row_dots(&self.a, n, &self.dd, &mut self.row_step[..m]);
         for k in 0..m {
-            let ad = dot(&self.a[k * n..(k + 1) * n], &self.dd);
+            let ad = self.row_step[k];
             self.dt[k] = self.beta_s[k] + self.d1_s[k] * ad;
             self.dy[k] = self.gamma[k] + self.row_weight[k] * ad;
             self.dw[k] = -self.r_p[k] - ad + self.dt[k];
