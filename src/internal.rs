@@ -594,8 +594,8 @@ impl InternalModel {
             return;
         };
         let Some(position_lu) = factor else { return };
-        // --- sensitivities, one column of dx at a time (each column's systems involve only
-        // that column; the zero columns from `columns` on stay zero).
+        // --- sensitivities, in blocks of BLOCK columns of dx (each column's systems involve
+        // only that column; the zero columns from `columns` on stay zero).
         // ∂(M a)/∂q = ∂τ/∂q(a) − ∂τ/∂q(0) at zero velocity (the bias part cancels).
         let a: Vector = std::array::from_fn(|i| qd[i] - qd0[i]);
         let (mut with_a, mut without_a, mut unused) =
@@ -648,17 +648,12 @@ impl InternalModel {
             let mut dvel = [[0.0; BLOCK]; N];
             for i in 0..NQ {
                 let out = &mut dvel[i];
+                *out = [-0.0; BLOCK];
                 for k in 0..NQ {
                     let velocity = &dx[(NQ + k) * nz + first..(NQ + k) * nz + first + width];
                     let m = mass[i][k];
-                    if k == 0 {
-                        for (o, &v) in out.iter_mut().zip(velocity) {
-                            *o = m * v;
-                        }
-                    } else {
-                        for (o, &v) in out.iter_mut().zip(velocity) {
-                            *o += m * v;
-                        }
+                    for (o, &v) in out.iter_mut().zip(velocity) {
+                        *o += m * v;
                     }
                 }
                 for k in 0..NQ {
@@ -780,11 +775,11 @@ where
 {
     /// The unpacked factors, or `None` when a pivot is zero (where `LU::solve` fails).
     fn new(lu: &nalgebra::LU<f64, Const<N>, Const<N>>) -> Option<Self> {
-        let mut order = SVector::<f64, N>::from_fn(|i, _| i as f64);
+        let mut order = SVector::<usize, N>::from_fn(|i, _| i);
         lu.p().permute_rows(&mut order);
         let (l, u) = (lu.l(), lu.u());
         let factors = Self {
-            rows: std::array::from_fn(|r| order[r] as usize),
+            rows: std::array::from_fn(|r| order[r]),
             lower: std::array::from_fn(|r| std::array::from_fn(|c| l[(r, c)])),
             upper: std::array::from_fn(|r| std::array::from_fn(|c| u[(r, c)])),
         };
@@ -850,16 +845,17 @@ mod tests {
     }
 
     /// The block solve gives nalgebra's `LU::solve` to the bit, column for column, on
-    /// KKT-shaped matrices (zero lower-right block, so the pivoting interchanges rows).
+    /// KKT-shaped matrices (zero lower-right block) whose pivoting interchanges rows.
     #[test]
     fn block_lu_solves_like_nalgebra_to_the_bit() {
         const N: usize = NQ + 3;
         let mut seed = 7;
+        let mut permuted = 0;
         for _ in 0..20 {
             let mut matrix = SMatrix::<f64, N, N>::zeros();
             for i in 0..NQ {
                 for k in 0..NQ {
-                    matrix[(i, k)] = uniform(&mut seed) + if i == k { 3.0 } else { 0.0 };
+                    matrix[(i, k)] = uniform(&mut seed);
                 }
                 for r in NQ..N {
                     let v = uniform(&mut seed);
@@ -869,6 +865,9 @@ mod tests {
             }
             let lu = matrix.lu();
             let block = BlockLu::new(&lu).expect("non-singular");
+            if block.rows.iter().enumerate().any(|(r, &from)| r != from) {
+                permuted += 1;
+            }
             let mut rhs = [[0.0; BLOCK]; N];
             for row in rhs.iter_mut() {
                 for v in row.iter_mut() {
@@ -889,6 +888,10 @@ mod tests {
                 }
             }
         }
+        assert!(
+            permuted >= 10,
+            "only {permuted} of 20 factorisations pivoted"
+        );
     }
 
     /// A zero pivot is refused, as `LU::solve` refuses it.
