@@ -184,3 +184,12 @@ fn single_support_derivatives_with_foot_placement() {
     eprintln!("single support, foot placement: worst relative error {error:.2e} ({at})");
     assert!(error < 1e-6, "{error:e}: {at}");
 }
+
+/// The same single support with the late-stance force bound on (its rows sum the stance
+/// foot's vertical forces over the prediction's last nodes).
+#[test]
+fn single_support_derivatives_with_the_late_stance_force() {
+    let (error, at) = single_support_error(|c| c.constraints.late_stance_force_fraction = 0.6);
+    eprintln!("single support, late-stance force: worst relative error {error:.2e} ({at})");
+    assert!(error < 1e-6, "{error:e}: {at}");
+}

@@ -210,6 +210,10 @@ fn recovery_solves() -> usize {
     6
 }
 
+fn late_stance_window() -> f64 {
+    0.05
+}
+
 fn toe_height_at_heel_strike() -> f64 {
     0.03
 }
@@ -364,6 +368,19 @@ pub struct ConstraintSettings {
     pub clearance_ramp_s: f64,
     /// Smallest vertical force at each pinned contact point before the period's end (N).
     pub min_normal_force_n: f64,
+    /// Single support: the stance foot's total vertical force at least this fraction of body
+    /// weight over the last `late_stance_window_s` before the planned heel strike (0 = off).
+    /// In normal gait the stance leg carries about one body weight through the opposite heel
+    /// strike (the vertical ground reaction's second peak, about 1.1 body weights near 50 %
+    /// of the cycle; Perry & Burnfield 2010, ch. 2; Winter 2009, ch. 5); without a bound the
+    /// plans let it unload to 3–60 % of body weight before the first heel strike, the body
+    /// nearly in free fall onto the new leg (docs/mpc.md).
+    #[serde(default)]
+    pub late_stance_force_fraction: f64,
+    /// The window of `late_stance_force_fraction` (s): the prediction's last
+    /// round(window / `mpc.internal_step_s`) nodes.
+    #[serde(default = "late_stance_window")]
+    pub late_stance_window_s: f64,
     /// Friction coefficient the planned ground forces respect.
     pub friction_coefficient: f64,
     /// Path constraints at every n-th internal-model node.
@@ -540,6 +557,8 @@ impl MpcConfig {
                 heel_clearance_m: 0.01,
                 clearance_ramp_s: 0.06,
                 min_normal_force_n: 10.0,
+                late_stance_force_fraction: 0.0,
+                late_stance_window_s: late_stance_window(),
                 friction_coefficient: 0.8,
                 path_node_stride: 3,
                 limit_node_stride: 10,
@@ -683,7 +702,7 @@ impl MpcConfig {
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
         // (field, value, lowest, highest, unit), checked in this order.
         #[rustfmt::skip]
-        let ranges: [(&str, f64, f64, f64, &str); 53] = [
+        let ranges: [(&str, f64, f64, f64, &str); 55] = [
             ("mpc.internal_step_s", m.internal_step_s, 1e-4, 0.05, "s"),
             ("mpc.control_window_s", m.control_window_s, m.internal_step_s, 0.2, "s"),
             ("mpc.basis_functions", m.basis_functions as f64, 4.0, 40.0, ""),
@@ -730,6 +749,8 @@ impl MpcConfig {
             ("constraints.heel_clearance_m", c.heel_clearance_m, 0.0, 0.2, "m"),
             ("constraints.clearance_ramp_s", c.clearance_ramp_s, 0.0, 0.3, "s"),
             ("constraints.min_normal_force_n", c.min_normal_force_n, 0.0, 500.0, "N"),
+            ("constraints.late_stance_force_fraction", c.late_stance_force_fraction, 0.0, 1.0, ""),
+            ("constraints.late_stance_window_s", c.late_stance_window_s, 0.0, 0.3, "s"),
             ("constraints.friction_coefficient", c.friction_coefficient, 0.05, 3.0, ""),
             ("constraints.path_node_stride", c.path_node_stride as f64, 1.0, 50.0, ""),
             ("constraints.heel_strike_speed_mps", c.heel_strike_speed_mps, 0.0, 5.0, "m/s"),

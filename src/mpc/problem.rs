@@ -623,6 +623,27 @@ impl<'a> MpcProblem<'a> {
                 }
             }
         }
+        if setup.kind == PeriodKind::SingleSupport && c.late_stance_force_fraction > 0.0 {
+            // The stance foot keeps carrying the body up to heel strike (normal gait: about
+            // one body weight; `late_stance_force_fraction`).
+            let lower = c.late_stance_force_fraction
+                * setup.body_mass
+                * self.models[0].model().params.gravity;
+            let window =
+                (c.late_stance_window_s / self.config.mpc.internal_step_s).round() as usize;
+            let (first, n, topology) = *segments.last().expect("a segment");
+            let rows: Vec<usize> = [heel_point(setup.lead), toe_point(setup.lead)]
+                .iter()
+                .filter_map(|&p| pinned(topology, p, 1))
+                .collect();
+            for local in n.saturating_sub(window).max(1)..=n {
+                ineq.push(RowSpec::ForceBelow {
+                    node: first + local,
+                    rows: rows.clone(),
+                    lower,
+                });
+            }
+        }
         if let Some(switch) = self.switch {
             let (first, n, topology) = segments[0];
             match switch {
