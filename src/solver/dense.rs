@@ -174,16 +174,20 @@ mod tests {
         assert!(!cholesky_in_place(&mut b, 2));
     }
 
-    /// `row_dots` gives `dot` of each row to the bit, for every remainder and with zero rows.
-    #[test]
-    fn row_dots_match_dot_to_the_bit() {
-        let mut seed = 5u64;
-        let mut uniform = || {
+    /// A seeded pseudo-random sequence in [−0.5, 0.5) (a linear congruential generator).
+    fn seeded_uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
             seed = seed
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        }
+    }
+
+    /// `row_dots` gives `dot` of each row to the bit, for every remainder and with zero rows.
+    #[test]
+    fn row_dots_match_dot_to_the_bit() {
+        let mut uniform = seeded_uniform(5);
         let n = 7;
         let v: Vec<f64> = (0..n).map(|_| uniform()).collect();
         for rows in 0..=9 {
@@ -204,13 +208,7 @@ mod tests {
     /// The four-row blocks give the row-by-row factor to the bit, for every remainder.
     #[test]
     fn cholesky_blocks_match_the_row_by_row_factor() {
-        let mut seed = 11u64;
-        let mut uniform = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut uniform = seeded_uniform(11);
         for n in 1..=13 {
             let b: Vec<f64> = (0..n * n).map(|_| uniform()).collect();
             // A = B Bᵀ + n I, symmetric positive definite.
