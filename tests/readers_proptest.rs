@@ -615,3 +615,16 @@ proptest! {
         numeric_field_replaced(Kind::Config, &text, &path, &value)?;
     }
 }
+
+/// The case proptest found: a multi-line TOML string as an unknown name. Its error is one
+/// line, the value's newline written `\n`.
+#[test]
+fn a_multi_line_value_gives_a_one_line_error() {
+    let text = "configuration = \"default\"\n[mpc]\nbasis = \"\"\"\nbspli\ne\"\"\"\n";
+    let message = MpcConfig::parse("multi.toml", text)
+        .expect_err("an unknown basis")
+        .to_string();
+    assert!(!message.contains('\n'), "{message}");
+    assert!(message.starts_with("multi.toml:3: mpc.basis"), "{message}");
+    assert!(message.contains("bspli\\ne"), "{message}");
+}

@@ -108,9 +108,9 @@ impl fmt::Display for InputError {
         }
         write!(f, ": ")?;
         let subject = match (&self.field, &self.value) {
-            (Some(field), Some(value)) => format!("{field} = {value}"),
-            (Some(field), None) => field.to_string(),
-            (None, Some(value)) => format!("value {value}"),
+            (Some(field), Some(value)) => format!("{} = {}", one_line(field), one_line(value)),
+            (Some(field), None) => one_line(field),
+            (None, Some(value)) => format!("value {}", one_line(value)),
             (None, None) => String::new(),
         };
         let lead = if subject.is_empty() {
@@ -138,10 +138,24 @@ impl fmt::Display for InputError {
             }
         }
         if let Some(detail) = &self.detail {
-            write!(f, ": {detail}")?;
+            write!(f, ": {}", one_line(detail))?;
         }
         Ok(())
     }
+}
+
+/// `text` on one line: control characters (a multi-line TOML string's newlines) escaped as
+/// `\n`, `\t`, `\u{…}`, so that an error message is always a single line.
+fn one_line(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }
 
 /// Check that `value` is finite and inside `lo..=hi`; the error names `field` and `unit`.
