@@ -2,7 +2,6 @@
 //! prediction, the heel-off switch and the free end time) against central finite differences
 //! of the whole NLP, at perturbed points of a double and a single support.
 
-use gaitmpc::cycle::{self, CYCLE};
 use gaitmpc::mpc::MpcConfig;
 use gaitmpc::plant::PlantState;
 use gaitmpc::run::{self, Inputs};
@@ -15,15 +14,7 @@ fn prepared(config: MpcConfig) -> run::Prepared {
 
 /// Worst relative error over every gradient and Jacobian entry, at three seeded points.
 fn worst_error(prepared: &run::Prepared, period: usize, state: &PlantState) -> (f64, String) {
-    let (kind, lead) = CYCLE[period];
-    let mut controller = cycle::period_controller(
-        &prepared.plant,
-        &prepared.inputs.config,
-        &prepared.targets,
-        state,
-        kind,
-        lead,
-    );
+    let mut controller = prepared.period_controller(period, state);
     let mut worst = (0.0, String::new());
     for seed in 1..=3u64 {
         let errors = controller
@@ -100,15 +91,7 @@ fn double_support_derivatives_at_the_default_first_plan() {
 /// Equality rows of the first double support's NLP from left heel strike.
 fn double_support_equalities(config: MpcConfig) -> usize {
     let prepared = prepared(config);
-    let (kind, lead) = CYCLE[0];
-    let mut controller = cycle::period_controller(
-        &prepared.plant,
-        &prepared.inputs.config,
-        &prepared.targets,
-        &prepared.initial,
-        kind,
-        lead,
-    );
+    let mut controller = prepared.period_controller(0, &prepared.initial);
     let errors = controller
         .derivative_check(&prepared.initial, 5.0, 1)
         .expect("the perturbed point evaluates");

@@ -328,15 +328,7 @@ fn single_support_evaluation(prepared: &run::Prepared) -> Vec<Measurement> {
     let Some(state) = gaitmpc::study::first_table_4_1_toe_off(prepared) else {
         return Vec::new();
     };
-    let (kind, lead) = gaitmpc::cycle::CYCLE[1];
-    let mut controller = gaitmpc::cycle::period_controller(
-        &prepared.plant,
-        &prepared.inputs.config,
-        &prepared.targets,
-        &state,
-        kind,
-        lead,
-    );
+    let mut controller = prepared.period_controller(1, &state);
     let (nodes, _variables, values, derivatives) = controller.time_evaluations(&state, 31);
     let per_node = |ns: f64| ns / nodes.max(1) as f64;
     let values = 1e9 * median(values);

@@ -1289,6 +1289,14 @@ impl Recorder for IntervalRecorder {
 mod tests {
     use super::*;
 
+    /// Subject 2, normal gait, one cycle, under `config`.
+    fn subject2_normal(config: MpcConfig) -> crate::run::Prepared {
+        use crate::run::{self, Inputs};
+        let subject = crate::subject::builtin_subject("subject2").expect("builtin subject");
+        let condition = crate::subject::builtin_condition("normal").expect("normal condition");
+        run::prepare(Inputs::new(subject, condition, config, 1)).expect("inputs resolve")
+    }
+
     /// The prediction's sensitivities over the live prefix of columns (`rollout::Scratch`)
     /// equal those with every column carried from the start, entry for entry (compared with
     /// `==`, so +0.0 and −0.0 count as equal), in the NLP's gradient, Gauss–Newton Hessian
@@ -1296,27 +1304,14 @@ mod tests {
     /// the first Table 4.1 pose (with the heel-off switch), at perturbed points.
     #[test]
     fn live_sensitivity_columns_equal_all_columns() {
-        use crate::cycle::{self, CYCLE};
-        use crate::run::{self, Inputs};
         use crate::solver::{EvalLevel, Nlp, NlpEval};
-        let subject = crate::subject::builtin_subject("subject2").expect("builtin subject");
-        let condition = crate::subject::builtin_condition("normal").expect("normal condition");
         let mut config = MpcConfig::default_preset();
         config.mpc.single_support_switches = true;
-        let prepared =
-            run::prepare(Inputs::new(subject, condition, config, 1)).expect("inputs resolve");
+        let prepared = subject2_normal(config);
         let single_support =
             crate::study::first_table_4_1_toe_off(&prepared).expect("a reachable pose");
         for (period, state) in [(0, &prepared.initial), (1, &single_support)] {
-            let (kind, lead) = CYCLE[period];
-            let mut controller = cycle::period_controller(
-                &prepared.plant,
-                &prepared.inputs.config,
-                &prepared.targets,
-                state,
-                kind,
-                lead,
-            );
+            let mut controller = prepared.period_controller(period, state);
             let (setup, law, x0, active) = controller.first_step_parts(state);
             let coefficients = active.len();
             // A problem per mode (a problem caches its last prediction).
@@ -1367,28 +1362,10 @@ mod tests {
     /// horizon ahead. Subject 2's DS1 from its initial state, the state's clock moved.
     #[test]
     fn a_near_plan_is_held_and_an_overdue_one_re_planned() {
-        use crate::cycle::{self, CYCLE};
-        use crate::run::{self, Inputs};
-        let subject = crate::subject::builtin_subject("subject2").expect("builtin subject");
-        let condition = crate::subject::builtin_condition("normal").expect("normal condition");
-        let prepared = run::prepare(Inputs::new(
-            subject,
-            condition,
-            MpcConfig::default_preset(),
-            1,
-        ))
-        .expect("inputs resolve");
+        let prepared = subject2_normal(MpcConfig::default_preset());
         let config = &prepared.inputs.config;
-        let (kind, lead) = CYCLE[0];
         let mut state = prepared.initial.clone();
-        let mut controller = cycle::period_controller(
-            &prepared.plant,
-            config,
-            &prepared.targets,
-            &state,
-            kind,
-            lead,
-        );
+        let mut controller = prepared.period_controller(0, &state);
         let first = controller.plan_step(&state, true, false);
         assert!(first.applied, "first plan: {}", first.status);
         let planned_end = controller.plan().end_time;

@@ -76,6 +76,24 @@ pub struct Prepared {
 }
 
 impl Prepared {
+    /// The controller of the cycle's period number `period` (`cycle::CYCLE`: 0 the first
+    /// double support, 1 the first single support, …) from `state`, for these inputs.
+    pub fn period_controller(
+        &self,
+        period: usize,
+        state: &PlantState,
+    ) -> crate::mpc::PeriodController<'_> {
+        let (kind, lead) = cycle::CYCLE[period];
+        cycle::period_controller(
+            &self.plant,
+            &self.inputs.config,
+            &self.targets,
+            state,
+            kind,
+            lead,
+        )
+    }
+
     /// The measured cycle time and step length of `measured_gait`, which the acceptance bounds
     /// compare every stride with.
     pub fn measured_values(&self) -> MeasuredGait {

@@ -525,15 +525,7 @@ pub fn cases_with_offsets(
 /// The open-loop diagnostic of a case's first period.
 fn open_loop(case: &Case) -> (StepStats, Option<PlanDiagnostics>) {
     let p = &case.prepared;
-    let (kind, lead) = cycle::CYCLE[case.settings.first_period % 4];
-    let mut controller = cycle::period_controller(
-        &p.plant,
-        &p.inputs.config,
-        &p.targets,
-        &case.initial,
-        kind,
-        lead,
-    );
+    let mut controller = p.period_controller(case.settings.first_period % 4, &case.initial);
     controller.open_loop(&case.initial)
 }
 
