@@ -9,7 +9,7 @@
 use gaitmpc::mpc::MpcConfig;
 use gaitmpc::subject::{InputError, builtin_subject_text};
 use proptest::prelude::*;
-use proptest::test_runner::Config;
+use proptest::test_runner::{Config, RngSeed};
 
 const SUBJECT2: &str = include_str!("../subjects/subject2.toml");
 const NORMAL: &str = include_str!("../subjects/conditions/normal.toml");
@@ -73,12 +73,23 @@ fn config_text() -> String {
     toml::to_string(&MpcConfig::default_preset()).expect("the preset serialises")
 }
 
+/// The seed of the property tests' random inputs unless `PROPTEST_RNG_SEED` names another.
+/// A fixed seed keeps a run reproducible (CI goes red only for a change, never by the draw);
+/// to explore further inputs, run `PROPTEST_RNG_SEED=<n> cargo test --test readers_proptest`.
+const DEFAULT_SEED: u64 = 20261213;
+
 fn config() -> Config {
+    let from_environment = Config::default();
+    let rng_seed = match from_environment.rng_seed {
+        RngSeed::Random => RngSeed::Fixed(DEFAULT_SEED),
+        chosen => chosen,
+    };
     Config {
         cases: 200,
+        rng_seed,
         // Nothing is written next to the test file; a failure prints its minimal input.
         failure_persistence: None,
-        ..Config::default()
+        ..from_environment
     }
 }
 
