@@ -947,8 +947,8 @@ fn fill(
 /// The study's pictures (PNG and SVG): for `ic` the reachable region (flat / heel pivot) with
 /// the trials marked by outcome; for the others the right leg's hip, knee and ankle angles over
 /// the compared span of up to ten cases (the first stride for `strides`, the first period
-/// otherwise; for `costs`, the first subject's double supports).
-/// Returns the PNG names.
+/// otherwise; for `costs`, the first subject's double supports); for `strides` also the
+/// strides each case completed under every input. Returns the PNG names.
 fn write_plots(
     dir: &Path,
     kind: StudyKind,
@@ -1021,6 +1021,10 @@ fn write_plots(
         std::fs::write(dir.join("region.csv"), csv)?;
         return Ok(written);
     }
+    if kind == StudyKind::Strides {
+        strides_plot(&plots, outcomes).map_err(failed)?;
+        written.push("plots/strides_completed.png".to_string());
+    }
     let shown: Vec<&CaseOutcome> = outcomes
         .iter()
         .filter(|o| {
@@ -1033,7 +1037,7 @@ fn write_plots(
         .collect();
     // The strides study: the six cases of its first input (the others are nearly equal
     // inputs of the same cases; their outcomes are in the table).
-    let first_input = |o: &CaseOutcome| parameter(o, "input").is_none_or(|input| input == "0");
+    let first_input = |o: &CaseOutcome| o.parameter("input").is_none_or(|input| input == "0");
     let shown: Vec<&CaseOutcome> = shown
         .into_iter()
         .filter(|o| kind != StudyKind::Strides || first_input(o))
@@ -1080,13 +1084,51 @@ fn write_plots(
     Ok(written)
 }
 
-/// A case's parameter value by name.
-fn parameter<'a>(outcome: &'a CaseOutcome, name: &str) -> Option<&'a str> {
-    outcome
-        .parameters
+/// The strides study's outcome at a glance: per case (one colour each), the strides it
+/// completed under each input (x: the input's number, 0 the given input; the cases sit side by
+/// side around it). `plots/strides_completed.png` and `.svg`.
+fn strides_plot(plots: &Path, outcomes: &[CaseOutcome]) -> Result<(), crate::plots::PlotError> {
+    let mut cases: Vec<String> = Vec::new();
+    let mut points: Vec<Vec<(f64, f64)>> = Vec::new();
+    for o in outcomes {
+        let case = format!(
+            "{} {}",
+            o.parameter("subject").unwrap_or_default(),
+            o.parameter("condition").unwrap_or_default()
+        );
+        let Some(input) = o.parameter("input").and_then(|i| i.parse::<f64>().ok()) else {
+            continue;
+        };
+        let index = match cases.iter().position(|c| *c == case) {
+            Some(index) => index,
+            None => {
+                cases.push(case);
+                points.push(Vec::new());
+                cases.len() - 1
+            }
+        };
+        points[index].push((input, o.strides_completed() as f64));
+    }
+    // Side by side within ±0.25 of the input's number.
+    let count = cases.len().max(1) as f64;
+    for (index, group) in points.iter_mut().enumerate() {
+        let shift = 0.5 * ((index as f64 + 0.5) / count - 0.5);
+        group.iter_mut().for_each(|p| p.0 += shift);
+    }
+    let groups: Vec<(&str, &[(f64, f64)])> = cases
         .iter()
-        .find(|(key, _)| key == name)
-        .map(|(_, value)| value.as_str())
+        .zip(&points)
+        .map(|(case, group)| (case.as_str(), group.as_slice()))
+        .collect();
+    crate::plots::scatter(
+        &plots.join("strides_completed"),
+        &groups,
+        0,
+        "input (0 = as given; the offsets are in the detail)",
+        &format!("strides completed of {STRIDE_STUDY_STRIDES}"),
+        "Strides completed before a fall or stumble, by case and input",
+    )?;
+    Ok(())
 }
 
 /// A case's legend entry: its name, and for the strides study its subject, condition and
@@ -1094,9 +1136,9 @@ fn parameter<'a>(outcome: &'a CaseOutcome, name: &str) -> Option<&'a str> {
 fn plot_label(kind: StudyKind, outcome: &CaseOutcome) -> String {
     match (
         kind,
-        parameter(outcome, "subject"),
-        parameter(outcome, "condition"),
-        parameter(outcome, "upward_velocity_offset_mps"),
+        outcome.parameter("subject"),
+        outcome.parameter("condition"),
+        outcome.parameter("upward_velocity_offset_mps"),
     ) {
         (StudyKind::Strides, Some(subject), Some(condition), Some(offset)) => {
             format!("{subject} {condition}, offset {offset} m/s")
@@ -1453,8 +1495,38 @@ mod tests {
             plot_label(StudyKind::Strides, &case),
             "subject1 normal, offset 0.000003 m/s"
         );
-        assert_eq!(parameter(&case, "input"), Some("1"));
+        assert_eq!(case.parameter("input"), Some("1"));
         assert_eq!(plot_label(StudyKind::Ic, &case), "subject1_normal_input1");
+    }
+
+    /// The strides plot is written (PNG and SVG) with one group per case over all inputs.
+    #[test]
+    fn strides_plot_shows_every_input() {
+        let case = |subject: &str, input: &str, strides: usize| CaseOutcome {
+            name: format!("{subject}_normal_input{input}"),
+            parameters: vec![
+                ("subject".into(), subject.into()),
+                ("condition".into(), "normal".into()),
+                ("input".into(), input.into()),
+            ],
+            stride_verdicts: vec![true; strides],
+            ..Default::default()
+        };
+        let outcomes = [
+            case("subject1", "0", 5),
+            case("subject2", "0", 2),
+            case("subject1", "1", 3),
+            case("subject2", "1", 0),
+        ];
+        let dir = std::env::temp_dir().join(format!("gaitmpc-strides-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        strides_plot(&dir, &outcomes).expect("the strides plot draws");
+        let svg = std::fs::read_to_string(dir.join("strides_completed.svg")).unwrap();
+        assert!(dir.join("strides_completed.png").is_file());
+        assert!(svg.contains("subject1 normal") && svg.contains("subject2 normal"));
+        // One marker per case and input (and one per legend entry).
+        assert_eq!(svg.matches("<circle").count(), outcomes.len() + 2, "{svg}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     /// The strides study: the six cases under each input, whole strides with the stumble
