@@ -14,7 +14,8 @@
 //! contact points and `λ` the contact forces (N).
 //!
 //! Module dependencies run one way: `model` → {`plant`, `internal`} → `mpc` → `cycle` →
-//! `eval` → `cli`. The `solver` module knows nothing about gait.
+//! `evaluation` → `run` → `study` (and the `gait` binary's CLI over them; ARCHITECTURE.md
+//! has the full map). The `solver` module knows nothing about gait.
 #![allow(confusable_idents, mixed_script_confusables)]
 #![allow(clippy::needless_range_loop)] // index loops read like the equations in numerical code
 

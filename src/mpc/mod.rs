@@ -7,7 +7,8 @@
 //!    pinned where the plant's contact points are, and the plant state is projected onto it;
 //! 2. the step's NLP ([`problem::MpcProblem`]: the active basis coefficients and the end time
 //!    as decision variables, prediction by [`rollout`] with exact sensitivities) is solved by
-//!    SQP over Clarabel ([`crate::solver`]), warm-started from the current plan, with caps on
+//!    SQP ([`crate::solver`]; its QPs by Clarabel, or by the dense interior point with
+//!    `mpc.qp_method`), warm-started from the current plan, with caps on
 //!    iterations and wall time;
 //! 3. a converged solve replaces the plan; a solve that did not converge is never applied and
 //!    the previous plan, which lives in absolute time, simply continues (for the B-spline

@@ -13,6 +13,9 @@
 //!   open-loop solve per basis (the thesis's Laguerre M = 6, a = 0.8, Laguerre variants, the
 //!   cubic B-spline), with the sensitivity of the terminal step length and heel height to the
 //!   decision vector, effort and peak torques; then the closed loop.
+//! - `strides`: issue 6's five strides: Subjects 1, 2 and 4, normal and with the right rigid
+//!   AFO, each under nearly equal inputs (its double-support upward-velocity target moved by
+//!   offsets of about 1e-6 m/s), how many whole strides each walks before a fall or stumble.
 //!
 //! Each case is independent and its result depends on its inputs alone, so the tables are the
 //! same for any number of jobs (timing columns aside, which `study.json` keeps apart).
@@ -47,7 +50,7 @@ pub enum StudyKind {
 }
 
 impl StudyKind {
-    /// `ic`, `actuation`, `costs`, `laguerre`.
+    /// `ic`, `actuation`, `costs`, `laguerre`, `strides`.
     pub fn name(self) -> &'static str {
         match self {
             StudyKind::Ic => "ic",
