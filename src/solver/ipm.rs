@@ -186,6 +186,8 @@ pub(crate) struct DenseIpm {
     vl: Vec<f64>,
     pu: Vec<f64>,
     pl: Vec<f64>,
+    /// H d at the current iterate (set by `residuals`, used by `objective`).
+    hd: Vec<f64>,
     // Residuals of stationarity in d and t, of the rows, of the two box sides.
     r_d: Vec<f64>,
     r_t: Vec<f64>,
@@ -278,6 +280,7 @@ impl DenseIpm {
             vl: v(n),
             pu: v(n),
             pl: v(n),
+            hd: v(n),
             r_d: v(n),
             r_t: v(rows),
             r_p: v(rows),
@@ -605,8 +608,9 @@ impl DenseIpm {
         } else {
             1.0
         };
+        row_dots(&self.h, n, &self.d, &mut self.hd);
         for j in 0..n {
-            let mut q = self.g[j] + dot(&self.h[j * n..(j + 1) * n], &self.d);
+            let mut q = self.g[j] + self.hd[j];
             for i in 0..m {
                 q += self.a[i * n + j] * self.y[i];
             }
@@ -620,9 +624,9 @@ impl DenseIpm {
     /// r_d, r_t, r_p, r_u, r_l at the current iterate.
     fn residuals(&mut self, rho: f64, eps: f64) {
         let (n, m) = (self.n, self.rows);
-        row_dots(&self.h, n, &self.d, &mut self.r_d);
+        row_dots(&self.h, n, &self.d, &mut self.hd);
         for j in 0..n {
-            self.r_d[j] = self.g[j] + self.r_d[j] + self.pu[j] - self.pl[j];
+            self.r_d[j] = self.g[j] + self.hd[j] + self.pu[j] - self.pl[j];
         }
         row_dots(&self.a, n, &self.d, &mut self.r_p[..m]);
         for i in 0..m {
@@ -653,11 +657,10 @@ impl DenseIpm {
             + dot(&self.vl, &self.pl)
     }
 
+    /// ½dᵀHd + gᵀd + Σ(ρt + ½εt²) at the current iterate (after `residuals`, whose H d it
+    /// reuses).
     fn objective(&self, rho: f64, eps: f64) -> f64 {
-        let n = self.n;
-        let quad: f64 = (0..n)
-            .map(|i| self.d[i] * dot(&self.h[i * n..(i + 1) * n], &self.d))
-            .sum();
+        let quad: f64 = self.d.iter().zip(&self.hd).map(|(d, hd)| d * hd).sum();
         let slack: f64 = self.t[..self.rows]
             .iter()
             .map(|t| rho * t + 0.5 * eps * t * t)
