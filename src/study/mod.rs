@@ -986,13 +986,7 @@ fn write_plots(
             };
             // Faithful markers are drawn slightly lower so that both configurations show.
             let y = if o.config == "faithful" { y - 0.004 } else { y };
-            match labels.iter().position(|l| *l == label) {
-                Some(i) => groups[i].push((x, y)),
-                None => {
-                    labels.push(label);
-                    groups.push(vec![(x, y)]);
-                }
-            }
+            push_grouped(&mut labels, &mut groups, label, (x, y));
         }
         let mut all: Vec<(&str, &[(f64, f64)])> = vec![
             ("reachable, stance foot flat", flat.as_slice()),
@@ -1087,6 +1081,23 @@ fn write_plots(
     Ok(written)
 }
 
+/// Add `point` to the group named `label`, a new group (after the others) for a new label:
+/// groups in the order their labels first appear.
+fn push_grouped(
+    labels: &mut Vec<String>,
+    groups: &mut Vec<Vec<(f64, f64)>>,
+    label: String,
+    point: (f64, f64),
+) {
+    match labels.iter().position(|l| *l == label) {
+        Some(i) => groups[i].push(point),
+        None => {
+            labels.push(label);
+            groups.push(vec![point]);
+        }
+    }
+}
+
 /// The strides study's outcome at a glance: per case (one colour each), the strides it
 /// completed under each input (x: the input's number, 0 the given input; the cases sit side by
 /// side around it). `plots/strides_completed.png` and `.svg`.
@@ -1102,15 +1113,12 @@ fn strides_plot(plots: &Path, outcomes: &[CaseOutcome]) -> Result<(), crate::plo
         let Some(input) = o.parameter("input").and_then(|i| i.parse::<f64>().ok()) else {
             continue;
         };
-        let index = match cases.iter().position(|c| *c == case) {
-            Some(index) => index,
-            None => {
-                cases.push(case);
-                points.push(Vec::new());
-                cases.len() - 1
-            }
-        };
-        points[index].push((input, o.strides_completed() as f64));
+        push_grouped(
+            &mut cases,
+            &mut points,
+            case,
+            (input, o.strides_completed() as f64),
+        );
     }
     // Side by side within ±0.25 of the input's number.
     let count = cases.len().max(1) as f64;
