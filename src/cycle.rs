@@ -436,6 +436,8 @@ pub fn simulate(
     let total = settings.periods.unwrap_or(4 * settings.strides);
     let mut completed = true;
     let max_state_jump = 0.0f64;
+    // The torque the plant applied at the end of the last period, under its law.
+    let mut previous_torque = None;
     for index in 0..total {
         let (kind, lead) = CYCLE[(settings.first_period + index) % 4];
         let mut controller = period_controller(plant, config, targets, &state, kind, lead);
@@ -446,7 +448,9 @@ pub fn simulate(
                 .find(|p: &&PeriodResult| p.kind == kind)
                 .and_then(|p| p.first_plan.clone()),
         );
+        controller.set_previous_torque(previous_torque);
         let mut result = controller.run(&mut state, &mut recorder);
+        previous_torque = Some(controller.applied_torque(&state));
         if settings.periods.is_none() {
             stumble_test(plant, config, targets, &mut result);
         }

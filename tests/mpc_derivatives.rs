@@ -14,7 +14,19 @@ fn prepared(config: MpcConfig) -> run::Prepared {
 
 /// Worst relative error over every gradient and Jacobian entry, at three seeded points.
 fn worst_error(prepared: &run::Prepared, period: usize, state: &PlantState) -> (f64, String) {
+    worst_error_after(prepared, period, state, None)
+}
+
+/// [`worst_error`] for a first step after a period that left the joints at `previous`
+/// torques (N·m): the torque-continuity target and the PD joints' handover.
+fn worst_error_after(
+    prepared: &run::Prepared,
+    period: usize,
+    state: &PlantState,
+    previous: Option<[f64; 6]>,
+) -> (f64, String) {
     let mut controller = prepared.period_controller(period, state);
+    controller.set_previous_torque(previous);
     let mut worst = (0.0, String::new());
     for seed in 1..=3u64 {
         let errors = controller
@@ -174,5 +186,41 @@ fn single_support_derivatives_with_foot_placement() {
 fn single_support_derivatives_with_the_late_stance_force() {
     let (error, at) = single_support_error(|c| c.constraints.late_stance_force_fraction = 0.6);
     eprintln!("single support, late-stance force: worst relative error {error:.2e} ({at})");
+    assert!(error < 1e-6, "{error:e}: {at}");
+}
+
+/// Torques a previous period might have left (N·m; hip, knee, ankle right, then left), far
+/// from the new period's own, so that the continuity residuals and the handover offsets are
+/// large.
+const PREVIOUS_TORQUE: [f64; 6] = [40.0, -60.0, 25.0, -35.0, 80.0, -50.0];
+
+/// Double support after a previous period: the torque-continuity cost (its residuals are the
+/// MPC joints' torques at the first node) and the HAT hip's decaying handover offset (a
+/// function of time, so it enters the end-time column through ∂τ/∂t).
+#[test]
+fn double_support_derivatives_with_torque_continuity_and_handover() {
+    let mut config = MpcConfig::default_preset();
+    config.mpc.initial_guess_normal_moments = false;
+    config.costs.double_support.torque_continuity = 1e-2;
+    config.pd.handover_time_constant_s = 0.04;
+    let prepared = prepared(config);
+    let (error, at) = worst_error_after(&prepared, 0, &prepared.initial, Some(PREVIOUS_TORQUE));
+    eprintln!("double support, torque continuity: worst relative error {error:.2e} ({at})");
+    assert!(error < 1e-6, "{error:e}: {at}");
+}
+
+/// The same for the single support from the first Table 4.1 pose (the stance knee's and the
+/// stance hip's PD handed over, their offsets decaying through the heel-off switch).
+#[test]
+fn single_support_derivatives_with_torque_continuity_and_handover() {
+    let mut config = MpcConfig::default_preset();
+    config.mpc.single_support_switches = true;
+    config.costs.single_support.torque_continuity = 1e-2;
+    config.pd.handover_time_constant_s = 0.04;
+    let prepared = prepared(config);
+    let state =
+        gaitmpc::study::first_table_4_1_toe_off(&prepared).expect("a reachable toe-off pose");
+    let (error, at) = worst_error_after(&prepared, 1, &state, Some(PREVIOUS_TORQUE));
+    eprintln!("single support, torque continuity: worst relative error {error:.2e} ({at})");
     assert!(error < 1e-6, "{error:e}: {at}");
 }

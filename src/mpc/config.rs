@@ -242,6 +242,13 @@ pub struct PdSettings {
     pub knee_kd_nms_per_rad: f64,
     /// Stance knee target, clinical flexion (deg).
     pub knee_flexion_target_deg: f64,
+    /// Time constant of the bumpless handover of a PD joint at a period's start (s;
+    /// [`crate::mpc::law::Handover`]): the difference between the torque the joint had under
+    /// the previous period's law and its PD torque decays with it, instead of jumping (the
+    /// new stance knee's PD jumps by 100–190 N·m at toe-off otherwise). About a muscle's
+    /// deactivation time constant (40 ms; Zajac 1989). Not in the thesis; 0 = off.
+    #[serde(default)]
+    pub handover_time_constant_s: f64,
 }
 
 /// Weights of the single-support cost terms.
@@ -291,6 +298,15 @@ pub struct SingleSupportCosts {
     /// (docs/mpc.md); default 0.6.
     #[serde(default = "foot_placement_max")]
     pub foot_placement_max: f64,
+    /// Torque continuity: Σ over the MPC joints of (τ_j(t₀) − τ_applied,j)² (1/(N·m)²), the
+    /// new plan's torque at the step's start against the active torque the plant applies
+    /// there under the running law (at a period's first step, the previous period's law).
+    /// Without it each period's first plan starts from its own torques: jumps of 50–270 N·m
+    /// at every toe-off and heel strike in the default's runs, where muscles need tens of
+    /// milliseconds to change force (activation and deactivation time constants of about 10
+    /// and 40 ms; Zajac 1989, Crit. Rev. Biomed. Eng. 17:359–411). Not in the thesis; 0 = off.
+    #[serde(default)]
+    pub torque_continuity: f64,
 }
 
 fn foot_placement_max() -> f64 {
@@ -339,6 +355,9 @@ pub struct DoubleSupportCosts {
     /// lead knee is on PD, and this target acts only through the other joints.
     #[serde(default)]
     pub lead_knee: f64,
+    /// Torque continuity, as in single support (1/(N·m)²).
+    #[serde(default)]
+    pub torque_continuity: f64,
 }
 
 /// Cost weights per period.
@@ -521,6 +540,7 @@ impl MpcConfig {
                 knee_kp_nm_per_rad: 600.0,
                 knee_kd_nms_per_rad: 40.0,
                 knee_flexion_target_deg: 5.0,
+                handover_time_constant_s: 0.0,
             },
             costs: Costs {
                 single_support: SingleSupportCosts {
@@ -538,6 +558,7 @@ impl MpcConfig {
                     end_posture: 1.0e3,
                     foot_placement: 0.0,
                     foot_placement_max: foot_placement_max(),
+                    torque_continuity: 0.0,
                 },
                 double_support: DoubleSupportCosts {
                     forward_velocity: 1.0e3,
@@ -549,6 +570,7 @@ impl MpcConfig {
                     end_posture: 0.0,
                     orbital_velocity: 0.0,
                     lead_knee: 0.0,
+                    torque_continuity: 0.0,
                 },
             },
             constraints: ConstraintSettings {
@@ -702,7 +724,7 @@ impl MpcConfig {
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
         // (field, value, lowest, highest, unit), checked in this order.
         #[rustfmt::skip]
-        let ranges: [(&str, f64, f64, f64, &str); 55] = [
+        let ranges: [(&str, f64, f64, f64, &str); 58] = [
             ("mpc.internal_step_s", m.internal_step_s, 1e-4, 0.05, "s"),
             ("mpc.control_window_s", m.control_window_s, m.internal_step_s, 0.2, "s"),
             ("mpc.basis_functions", m.basis_functions as f64, 4.0, 40.0, ""),
@@ -727,6 +749,7 @@ impl MpcConfig {
             ("pd.knee_kp_nm_per_rad", p.knee_kp_nm_per_rad, 0.0, 1e5, "N*m/rad"),
             ("pd.knee_kd_nms_per_rad", p.knee_kd_nms_per_rad, 0.0, 1e4, "N*m*s/rad"),
             ("pd.knee_flexion_target_deg", p.knee_flexion_target_deg, -10.0, 90.0, "deg"),
+            ("pd.handover_time_constant_s", p.handover_time_constant_s, 0.0, 1.0, "s"),
             ("costs.single_support.step_length", s.step_length, 0.0, 1e9, ""),
             ("costs.single_support.forward_velocity", s.forward_velocity, 0.0, 1e9, ""),
             ("costs.single_support.duration", s.duration, 0.0, 1e9, ""),
@@ -736,6 +759,7 @@ impl MpcConfig {
             ("costs.single_support.end_posture", s.end_posture, 0.0, 1e9, ""),
             ("costs.single_support.foot_placement", s.foot_placement, 0.0, 1e9, ""),
             ("costs.single_support.foot_placement_max", s.foot_placement_max, -1.0, 2.0, ""),
+            ("costs.single_support.torque_continuity", s.torque_continuity, 0.0, 1e9, ""),
             ("costs.double_support.forward_velocity", d.forward_velocity, 0.0, 1e9, ""),
             ("costs.double_support.orbital_velocity", d.orbital_velocity, 0.0, 1e9, ""),
             ("costs.double_support.lead_knee", d.lead_knee, 0.0, 1e9, ""),
@@ -744,6 +768,7 @@ impl MpcConfig {
             ("costs.double_support.com_work", d.com_work, 0.0, 1e9, ""),
             ("costs.double_support.fatigue", d.fatigue, 0.0, 1e9, ""),
             ("costs.double_support.end_posture", d.end_posture, 0.0, 1e9, ""),
+            ("costs.double_support.torque_continuity", d.torque_continuity, 0.0, 1e9, ""),
             ("constraints.toe_height_at_heel_strike_m", c.toe_height_at_heel_strike_m, 0.0, 0.2, "m"),
             ("constraints.toe_clearance_m", c.toe_clearance_m, 0.0, 0.2, "m"),
             ("constraints.heel_clearance_m", c.heel_clearance_m, 0.0, 0.2, "m"),

@@ -77,6 +77,36 @@ pub struct PdJoint {
     pub joint: usize,
     /// Its law.
     pub law: PdLaw,
+    /// A decaying offset that carries the joint's torque over from the previous period.
+    pub handover: Option<Handover>,
+}
+
+/// A bumpless handover of a PD joint at a period's start: `offset·exp(−(t − start)/T)` added
+/// to the PD torque (constant before `start`), the offset the previous period's applied
+/// torque minus the PD torque at the start, so the joint's torque is continuous there and
+/// the PD takes over with time constant T.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Handover {
+    /// Offset at the start (N·m).
+    pub offset_nm: f64,
+    /// Start (s).
+    pub start_s: f64,
+    /// Time constant T (s), positive.
+    pub time_constant_s: f64,
+}
+
+impl Handover {
+    /// The offset and its time derivative at `t` (N·m, N·m/s).
+    pub fn at(&self, t: f64) -> (f64, f64) {
+        if t <= self.start_s {
+            return (self.offset_nm, 0.0);
+        }
+        let decay = (-(t - self.start_s) / self.time_constant_s).exp();
+        (
+            self.offset_nm * decay,
+            -self.offset_nm * decay / self.time_constant_s,
+        )
+    }
 }
 
 /// The joint split of one period.
@@ -102,6 +132,7 @@ impl JointRoles {
             ],
             pd: vec![
                 PdJoint {
+                    handover: None,
                     joint: joint_index(JointKind::Hip, stance),
                     law: PdLaw::HatUpright {
                         kp: pd.hat_kp_nm_per_rad,
@@ -145,6 +176,7 @@ impl JointRoles {
         use crate::mpc::config::DoubleSupportJoints;
         let lag = other(lead);
         let hat = |side, share| PdJoint {
+            handover: None,
             joint: joint_index(JointKind::Hip, side),
             law: PdLaw::HatUpright {
                 kp: pd.hat_kp_nm_per_rad,
@@ -186,6 +218,7 @@ impl JointRoles {
 /// the clinical flexion `knee_flexion_target_deg` (model angle negative).
 fn stance_knee_pd(side: Side, pd: &crate::mpc::PdSettings) -> PdJoint {
     PdJoint {
+        handover: None,
         joint: joint_index(JointKind::Knee, side),
         law: PdLaw::Angle {
             kp: pd.knee_kp_nm_per_rad,
@@ -408,6 +441,13 @@ impl ControlLaw {
                     }
                 }
             }
+            if let Some(handover) = &pd.handover {
+                let (offset, rate) = handover.at(t);
+                out.tau[j] += offset;
+                if derivatives {
+                    out.dtau_dt[j] += rate;
+                }
+            }
         }
     }
 }
@@ -439,6 +479,62 @@ impl TorqueCommand for LawCommand<'_> {
 mod tests {
     use super::*;
     use crate::basis::{BSplineBasis, BSplineKnots};
+
+    /// A handed-over PD joint starts at the PD torque plus the whole offset, which then
+    /// decays with the time constant (e⁻¹ of it after one), its time derivative matching
+    /// central differences; the state derivatives stay the PD's.
+    #[test]
+    fn a_handover_offset_decays_from_the_start() {
+        let pd = crate::mpc::MpcConfig::default_preset().pd;
+        let basis = BSplineBasis::new(0.0, 0.3, 8, BSplineKnots::Clamped).expect("a basis");
+        let mut law = ControlLaw {
+            roles: JointRoles::single_support(Side::Left, &pd),
+            base: Arc::new(BaseTorques::zero()),
+            plan: Plan {
+                basis: Arc::new(basis),
+                coefficients: vec![0.0; 32],
+                end_time: 0.3,
+                path: None,
+            },
+        };
+        let (q, qd) = ([0.1; NQ], [0.2; NQ]);
+        let torque_at = |law: &ControlLaw, t: f64| {
+            let mut e = TorqueEvaluation::new();
+            law.evaluate(t, &q, &qd, None, true, &mut e);
+            e
+        };
+        let plain: Vec<TorqueEvaluation> = [0.05, 0.09, 0.0]
+            .iter()
+            .map(|&t| torque_at(&law, t))
+            .collect();
+        let knee = joint_index(JointKind::Knee, Side::Left);
+        for pd in law.roles.pd.iter_mut() {
+            pd.handover = Some(Handover {
+                offset_nm: if pd.joint == knee { -120.0 } else { 30.0 },
+                start_s: 0.05,
+                time_constant_s: 0.04,
+            });
+        }
+        let start = torque_at(&law, 0.05);
+        let later = torque_at(&law, 0.09);
+        assert_eq!(start.tau[knee], plain[0].tau[knee] - 120.0);
+        let decayed = later.tau[knee] - plain[1].tau[knee];
+        assert!(
+            (decayed + 120.0 / std::f64::consts::E).abs() < 1e-12,
+            "{decayed}"
+        );
+        let h = 1e-6;
+        let rate =
+            (torque_at(&law, 0.09 + h).tau[knee] - torque_at(&law, 0.09 - h).tau[knee]) / (2.0 * h);
+        let pd_rate = plain[1].dtau_dt[knee];
+        assert!((later.dtau_dt[knee] - rate).abs() < 1e-6 * rate.abs().max(1.0));
+        assert!((later.dtau_dt[knee] - pd_rate - 120.0 / 0.04 / std::f64::consts::E).abs() < 1e-9);
+        assert_eq!(later.dtau_dx[knee], plain[1].dtau_dx[knee]);
+        // Before the start the offset is held.
+        let before = torque_at(&law, 0.0);
+        assert_eq!(before.tau[knee], plain[2].tau[knee] - 120.0);
+        assert_eq!(before.dtau_dt[knee], plain[2].dtau_dt[knee]);
+    }
 
     /// Every double-support split drives or holds each of the six joints exactly once; the
     /// stance-knee split moves the lead knee from the MPC to the single-support knee PD and

@@ -30,6 +30,7 @@ pub use config::{
 pub use law::{ControlLaw, JointRoles, LawCommand, Plan, PlannedPath};
 pub use problem::{MpcProblem, PeriodKind, PeriodSetup, PlanDiagnostics, TerminalDiagnostics};
 
+use crate::actuation::JointVector;
 use crate::basis::{
     BSplineBasis, BSplineKnots, LaguerreBasis, LaguerreInterpolation, TorqueBasis, refit,
 };
@@ -37,7 +38,9 @@ use crate::contact::{NP, foot_of_point, foot_of_side, heel_point};
 use crate::internal::{InternalModel, State, join};
 use crate::model::NQ;
 use crate::model::eom::Topology;
-use crate::plant::{ContactEvent, FootEvent, Plant, PlantSample, PlantState, foot_events};
+use crate::plant::{
+    ContactEvent, FootEvent, Plant, PlantSample, PlantState, TorqueCommand, foot_events,
+};
 use crate::solver::{Nlp, QpSettings, SqpSettings, SqpSolver, SqpStatus};
 use crate::subject::Side;
 use serde::Serialize;
@@ -231,6 +234,11 @@ pub struct PeriodController<'a> {
     first_plan: Option<(Vec<f64>, f64)>,
     /// Recovery solves still allowed in this period.
     recovery_solves_left: usize,
+    /// The active torque the plant applied at this period's start under the previous
+    /// period's law (N·m), if there was one: the torque-continuity target of the first step.
+    previous_torque: Option<JointVector>,
+    /// The torque-continuity target of the step being solved.
+    step_torque: Option<JointVector>,
 }
 
 /// Largest constraint violation of an unconverged result that is still applied (scaled rows:
@@ -359,6 +367,8 @@ impl<'a> PeriodController<'a> {
             diagnostics: None,
             seed: None,
             first_plan: None,
+            previous_torque: None,
+            step_torque: None,
             recovery_solves_left: config.mpc.recovery_solves,
         }
     }
@@ -500,6 +510,44 @@ impl<'a> PeriodController<'a> {
         }
     }
 
+    /// The active torque the plant applied at this period's start under the previous
+    /// period's law (N·m): the first plan's torque-continuity target.
+    pub fn set_previous_torque(&mut self, torque: Option<JointVector>) {
+        self.previous_torque = torque;
+    }
+
+    /// The active torque (N·m) the running law applies to the plant at `state`: base, plan
+    /// and PD parts and the tracking term, as the plant receives them.
+    pub fn applied_torque(&self, state: &PlantState) -> JointVector {
+        let command = LawCommand { law: &self.law };
+        let (base, control) = command.command(state.t, &state.q, &state.qd);
+        std::array::from_fn(|j| base[j] + control[j])
+    }
+
+    /// Gives each PD joint the decaying offset that makes its torque at the period's start
+    /// the one the previous period's law applied (`pd.handover_time_constant_s`; nothing when
+    /// that is 0 or no previous torque is known).
+    fn hand_over_pd_joints(&mut self, state: &PlantState) {
+        let time_constant = self.config.pd.handover_time_constant_s;
+        let Some(previous) = self.previous_torque else {
+            return;
+        };
+        if time_constant <= 0.0 {
+            return;
+        }
+        for pd in self.law.roles.pd.iter_mut() {
+            pd.handover = None;
+        }
+        let pd_torque = self.applied_torque(state);
+        for pd in self.law.roles.pd.iter_mut() {
+            pd.handover = Some(law::Handover {
+                offset_nm: previous[pd.joint] - pd_torque[pd.joint],
+                start_s: state.t,
+                time_constant_s: time_constant,
+            });
+        }
+    }
+
     /// A recovery starting point: the first plan of the previous period of the same kind.
     pub fn set_seed(&mut self, plan: Option<(Vec<f64>, f64)>) {
         self.seed = plan;
@@ -544,13 +592,16 @@ impl<'a> PeriodController<'a> {
     /// Diagnostic and test hook: the NLP of a first step from `state`, at its warm start with
     /// every coefficient moved by a seeded pseudo-random offset of up to ±`offset_nm` (N·m),
     /// checked against central differences. Returns the worst relative errors, worst first
-    /// (see `finite_difference_errors`), or `None` when the point does not evaluate.
+    /// (see `finite_difference_errors`), or `None` when the point does not evaluate. A
+    /// previous torque ([`set_previous_torque`](Self::set_previous_torque)) enters as in a
+    /// first step: the PD joints' handover and the torque-continuity target.
     pub fn derivative_check(
         &mut self,
         state: &PlantState,
         offset_nm: f64,
         seed: u64,
     ) -> Option<Vec<(f64, String)>> {
+        self.hand_over_pd_joints(state);
         let (setup, law, x0, active) = self.first_step_parts(state);
         let coefficients = active.len();
         let mut problem = MpcProblem::new(
@@ -562,6 +613,7 @@ impl<'a> PeriodController<'a> {
             x0,
             active,
         );
+        problem.set_torque_anchor(self.previous_torque);
         let mut z = problem.initial_point();
         let mut random = seed;
         for value in z.iter_mut().take(coefficients) {
@@ -629,6 +681,14 @@ impl<'a> PeriodController<'a> {
     fn plan_step(&mut self, state: &PlantState, first: bool, fresh: bool) -> StepStats {
         let t0 = state.t;
         let config = self.config;
+        self.step_torque = if first {
+            self.previous_torque
+        } else {
+            Some(self.applied_torque(state))
+        };
+        if first {
+            self.hand_over_pd_joints(state);
+        }
         let x0 = self.pinned_state(state);
         let min_end = t0 + config.mpc.min_horizon_s;
         let overdue = t0 > self.law.plan.end_time + config.mpc.control_window_s;
@@ -888,12 +948,23 @@ impl<'a> PeriodController<'a> {
             x0,
             active.to_vec(),
         );
+        problem.set_torque_anchor(self.step_torque);
         let steps = problem.rollout_nodes();
         let z0 = problem.initial_point();
         if std::env::var_os("GAITMPC_DEBUG_FD").is_some() {
             fd_check(&mut problem, &z0);
         }
         let result = self.solver.solve(&mut problem, &z0);
+        if std::env::var_os("GAITMPC_DEBUG_TC").is_some() && !result.x.is_empty() {
+            let mut out = crate::solver::NlpEval::new(problem.dims());
+            let _ = problem.evaluate(&result.x, crate::solver::EvalLevel::Values, &mut out);
+            eprintln!(
+                "tc t0 {t0:.4} {origin} anchor {:?} plan {:?} roles {:?}",
+                self.step_torque.map(|a| a.map(|v| v.round())),
+                problem.rollout.torques[0].map(|v| v.round()),
+                self.law.roles.mpc
+            );
+        }
         if std::env::var_os("GAITMPC_DEBUG_SQP").is_some() {
             debug_sqp(&mut problem, &z0, &result, t0, origin);
         }

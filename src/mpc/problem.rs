@@ -333,6 +333,10 @@ pub struct MpcProblem<'a> {
     /// Soft rows, penalised in the objective: an inequality c ≤ 0 as `SOFT_WEIGHT·max(0, c)²`,
     /// an equality (flag true) as `SOFT_WEIGHT·c²`.
     soft_rows: Vec<(RowSpec, bool)>,
+    /// The active torque the plant applies at t0 under the running law (N·m), which the
+    /// torque-continuity cost holds the new plan's MPC-joint torques at t0 to; `None`: no
+    /// such cost.
+    torque_anchor: Option<JointVector>,
 }
 
 /// Weight of the squared-hinge penalty on soft inequality rows (per unit² of
@@ -436,6 +440,7 @@ impl<'a> MpcProblem<'a> {
             eq_rows: Vec::new(),
             ineq_rows: Vec::new(),
             soft_rows: Vec::new(),
+            torque_anchor: None,
         };
         let (eq, ineq) = p.plan_rows();
         let (soft_eq, hard_eq): (Vec<RowSpec>, Vec<RowSpec>) =
@@ -450,6 +455,14 @@ impl<'a> MpcProblem<'a> {
             .chain(soft_eq.into_iter().map(|r| (r, true)))
             .collect();
         p
+    }
+
+    /// Sets the torque the plant applies at t0 under the running law (N·m; `None`: none
+    /// known), the target of the torque-continuity cost. Clears the cached prediction's
+    /// objective, which depends on it.
+    pub fn set_torque_anchor(&mut self, torque: Option<JointVector>) {
+        self.torque_anchor = torque;
+        self.last_z.clear();
     }
 
     fn free_end(&self) -> bool {
@@ -1236,6 +1249,32 @@ impl<'a> MpcProblem<'a> {
                         &mut hessian,
                     );
                 }
+            }
+        }
+        // ---- torque continuity: the new plan starts from the torque the plant applies ----
+        let continuity_w = match setup.kind {
+            PeriodKind::SingleSupport => weights.single_support.torque_continuity,
+            PeriodKind::DoubleSupport => weights.double_support.torque_continuity,
+        };
+        if continuity_w > 0.0
+            && let Some(anchor) = self.torque_anchor
+        {
+            for &j in &self.law.roles.mpc {
+                let r = Row {
+                    value: self.rollout.torques[0][j] - anchor[j],
+                    gradient: if derivatives {
+                        self.rollout.dtorque(0, j).to_vec()
+                    } else {
+                        Vec::new()
+                    },
+                };
+                least_squares(
+                    continuity_w,
+                    &r,
+                    &mut objective,
+                    &mut gradient,
+                    &mut hessian,
+                );
             }
         }
         // ---- the moving leg's posture at the event ----
