@@ -162,17 +162,37 @@ pub(super) fn tick(value: &f64) -> String {
     }
 }
 
+/// A tick label for an axis of whole numbers (an index): the number at an integer, nothing
+/// between (the mesh's automatic ticks may fall on halves).
+pub(super) fn integer_tick(value: &f64) -> String {
+    if (value - value.round()).abs() < 1e-9 {
+        tick(&value.round())
+    } else {
+        String::new()
+    }
+}
+
 /// A chart's drawing style: light grid, the embedded font.
 pub(super) fn configure_mesh<DB: DrawingBackend>(
     chart: &mut Chart<'_, DB>,
     x_desc: &str,
     y_desc: &str,
 ) -> Result<(), DrawFailure> {
+    configure_mesh_with_x_ticks(chart, x_desc, y_desc, &tick)
+}
+
+/// [`configure_mesh`] with the x axis's tick labels from `x_tick`.
+pub(super) fn configure_mesh_with_x_ticks<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    x_desc: &str,
+    y_desc: &str,
+    x_tick: &dyn Fn(&f64) -> String,
+) -> Result<(), DrawFailure> {
     chart
         .configure_mesh()
         .x_desc(x_desc)
         .y_desc(y_desc)
-        .x_label_formatter(&tick)
+        .x_label_formatter(x_tick)
         .y_label_formatter(&tick)
         .label_style(font(LABEL_SIZE))
         .axis_desc_style(font(LABEL_SIZE + 1))
@@ -257,4 +277,21 @@ pub(super) fn draw_vertical<DB: DrawingBackend>(
         style,
     )))?;
     Ok(true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An index axis labels its integers (as the plain tick does) and leaves the halves the
+    /// automatic mesh may put between them blank.
+    #[test]
+    fn integer_ticks_label_whole_numbers_only() {
+        assert_eq!(integer_tick(&3.0), "3");
+        assert_eq!(integer_tick(&-0.0), "0");
+        assert_eq!(integer_tick(&(2.0 + 1e-12)), "2");
+        assert_eq!(integer_tick(&0.5), "");
+        assert_eq!(integer_tick(&-1.5), "");
+        assert_eq!(tick(&0.5), "0.5");
+    }
 }

@@ -30,7 +30,7 @@ use std::path::{Path, PathBuf};
 
 pub use cycle::{joint_angles, joint_moments};
 pub use forces::ground_reaction_forces;
-pub use scatter::scatter;
+pub use scatter::{XAxis, scatter};
 pub use series::{line_plot, time_series};
 pub use stick::stick_figures;
 

@@ -15,6 +15,7 @@ struct ScatterFigure<'a> {
     y_desc: &'a str,
     groups: &'a [(&'a str, &'a [(f64, f64)])],
     backgrounds: usize,
+    integer_x: bool,
 }
 
 impl Figure for ScatterFigure<'_> {
@@ -34,7 +35,16 @@ impl Figure for ScatterFigure<'_> {
             .x_label_area_size(40)
             .y_label_area_size(64)
             .build_cartesian_2d(x_range, y_range)?;
-        draw::configure_mesh(&mut chart, self.x_desc, self.y_desc)?;
+        if self.integer_x {
+            draw::configure_mesh_with_x_ticks(
+                &mut chart,
+                self.x_desc,
+                self.y_desc,
+                &draw::integer_tick,
+            )?;
+        } else {
+            draw::configure_mesh(&mut chart, self.x_desc, self.y_desc)?;
+        }
         for (k, (name, group)) in self.groups.iter().enumerate() {
             // The first groups are the background (small grey dots, lighter to darker); the
             // others are marked.
@@ -63,6 +73,15 @@ impl Figure for ScatterFigure<'_> {
 /// Grey levels of a scatter plot's background groups, in order.
 const BACKGROUND_GREYS: [u8; 2] = [190, 120];
 
+/// What a scatter plot's x axis holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum XAxis {
+    /// A quantity: ticks wherever the mesh puts them.
+    Quantity,
+    /// An index (whole numbers): tick labels at integers only.
+    Index,
+}
+
 /// A scatter plot: the first `backgrounds` (at most two) of `groups` as small grey background
 /// dots (e.g. two disjoint parts of a feasible region), each further group in its own colour
 /// (Tableau 10); every group has a legend entry. Axis labels carry the units. Writes
@@ -71,6 +90,7 @@ pub fn scatter(
     stem: &Path,
     groups: &[(&str, &[(f64, f64)])],
     backgrounds: usize,
+    x_axis: XAxis,
     x_label: &str,
     y_label: &str,
     title: &str,
@@ -87,6 +107,7 @@ pub fn scatter(
             y_desc: y_label,
             groups,
             backgrounds,
+            integer_x: x_axis == XAxis::Index,
         },
     )
 }
