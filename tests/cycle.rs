@@ -443,60 +443,68 @@ fn swing_bounds_tighten_the_swing_legs_ranges() {
     );
 }
 
-/// The largest change of any joint's active torque (base + control, N·m) across the first
-/// toe-off (the end of DS1) in Subject 2's DS1 and SS1 under `config`, between the last
-/// sample before it and the first sample after it.
-fn torque_jump_at_first_toe_off(mut config: MpcConfig) -> f64 {
+/// The largest change of any joint's active torque (base + control after the plant's
+/// limits, N·m) across each of the first toe-off (the end of DS1) and the first heel strike
+/// (the end of SS1) in Subject 2's DS1, SS1 and DS2 under `config` with the dense interior
+/// point: between the last sample before the event and the first more than 1.5 ms after it
+/// (the sample at the end of the plant step that found the event still has the old law).
+fn torque_jumps_at_first_events(mut config: MpcConfig) -> [f64; 2] {
     config.mpc.qp_method = gaitmpc::solver::QpMethod::DenseInteriorPoint;
     let prepared = prepared("subject2", config);
     let settings = cycle::CycleSettings {
-        periods: Some(2),
+        periods: Some(3),
         ..cycle::CycleSettings::strides(1, 0.001)
     };
     let result = run::simulate(&prepared, &settings, &mut |_, _| {});
-    assert_eq!(result.periods.len(), 2, "DS1 and SS1 ran");
-    let PeriodEnd::Event { time, .. } = result.periods[0].end else {
-        panic!("DS1 ended without toe-off: {:?}", result.periods[0].end);
-    };
+    assert_eq!(result.periods.len(), 3, "DS1, SS1 and DS2 ran");
     let active = |s: &gaitmpc::plant::PlantSample| -> [f64; 6] {
         std::array::from_fn(|j| s.torques.base[j] + s.torques.control[j])
     };
-    // The sample recorded at the end of the plant step that found the event still has the
-    // old law; the new period's first plan acts from the next one on.
-    let before = result
-        .samples
-        .iter()
-        .rev()
-        .find(|s| s.t < time)
-        .expect("a sample");
-    let after = result
-        .samples
-        .iter()
-        .find(|s| s.t > time + 0.0015)
-        .expect("a sample");
-    let (a, b) = (active(before), active(after));
-    (0..6).map(|j| (b[j] - a[j]).abs()).fold(0.0, f64::max)
+    std::array::from_fn(|k| {
+        let PeriodEnd::Event { time, .. } = result.periods[k].end else {
+            panic!(
+                "period {k} ended without its event: {:?}",
+                result.periods[k].end
+            );
+        };
+        let before = result
+            .samples
+            .iter()
+            .rev()
+            .find(|s| s.t < time)
+            .expect("a sample");
+        let after = result
+            .samples
+            .iter()
+            .find(|s| s.t > time + 0.0015)
+            .expect("a sample");
+        let (a, b) = (active(before), active(after));
+        (0..6).map(|j| (b[j] - a[j]).abs()).fold(0.0, f64::max)
+    })
 }
 
-/// Torque continuity (`costs.*.torque_continuity`) with the PD handover
-/// (`pd.handover_time_constant_s`): across the first toe-off the torques change by what their
-/// rates give over the 3 ms between the samples (measured: 20 N·m, the new stance ankle's
-/// plan starting at the old torque and falling steeply), where without them the new plan and
-/// the new stance knee's PD jump (measured: 115 N·m).
+/// Torque continuity (`costs.*.torque_continuity` 1e-2) with the PD handover
+/// (`pd.handover_time_constant_s` 0.04 s) against neither, across the first toe-off and the
+/// first heel strike (about 3 ms between the two samples). Measured: 20 and 14 N·m with them
+/// (the soft cost's residual at t₀: the first single-support plan's stance ankle starts 19
+/// N·m from the applied torque), 115 and 99 N·m without (the new plans' own torques and the
+/// new stance knee's PD). The heel strike catches a first step that ignores the previous
+/// period's torque (about 110 N·m there), which the toe-off alone would not.
 #[test]
-fn torques_run_on_across_a_toe_off_with_continuity() {
-    let without = torque_jump_at_first_toe_off(MpcConfig::default_preset());
+fn torques_run_on_across_the_first_events_with_continuity() {
+    let [toe_off_without, heel_strike_without] =
+        torque_jumps_at_first_events(MpcConfig::default_preset());
     let mut config = MpcConfig::default_preset();
     config.costs.single_support.torque_continuity = 1e-2;
     config.costs.double_support.torque_continuity = 1e-2;
     config.pd.handover_time_constant_s = 0.04;
-    let with = torque_jump_at_first_toe_off(config);
+    let [toe_off, heel_strike] = torque_jumps_at_first_events(config);
     eprintln!(
-        "largest torque change across the first toe-off: {without:.1} N·m without, {with:.1} with"
+        "largest torque change (N·m): toe-off {toe_off_without:.1} without, {toe_off:.1} with; \
+         heel strike {heel_strike_without:.1} without, {heel_strike:.1} with"
     );
-    assert!(without > 80.0, "{without}");
-    assert!(
-        with < 30.0 && with < 0.3 * without,
-        "{with} against {without}"
-    );
+    assert!(toe_off_without > 80.0, "{toe_off_without}");
+    assert!(heel_strike_without > 60.0, "{heel_strike_without}");
+    assert!(toe_off < 30.0, "{toe_off}");
+    assert!(heel_strike < 30.0, "{heel_strike}");
 }

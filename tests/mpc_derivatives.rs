@@ -196,7 +196,8 @@ const PREVIOUS_TORQUE: [f64; 6] = [40.0, -60.0, 25.0, -35.0, 80.0, -50.0];
 
 /// Double support after a previous period: the torque-continuity cost (its residuals are the
 /// MPC joints' torques at the first node) and the HAT hip's decaying handover offset (a
-/// function of time, so it enters the end-time column through ∂τ/∂t).
+/// function of time, so it enters the time variable's column, here the lag heel-off switch,
+/// through ∂τ/∂t). A first step: τ(t₀) depends on each joint's first coefficient alone.
 #[test]
 fn double_support_derivatives_with_torque_continuity_and_handover() {
     let mut config = MpcConfig::default_preset();

@@ -10,7 +10,9 @@
 //!   torque acts on the thigh and its reaction `−τ` on the HAT, so a backward lean (θ_hat > 0)
 //!   is corrected by a positive hip torque;
 //! * a PD joint holding an angle: `τ = −K·(θ − θ_ref) − D·θ̇` (the stance knee in single support,
-//!   and the lead knee in double support under `swing_leg_stance_knee_pd`).
+//!   and the lead knee in double support under `swing_leg_stance_knee_pd`);
+//! * either PD with a handover (`pd.handover_time_constant_s`): `+ o·exp(−(t − t_s)/T)` from
+//!   the period's start t_s, o the previous period's torque minus the PD torque there.
 
 use crate::actuation::{JointVector, NJ, coordinate_of_joint};
 use crate::basis::{PolynomialFit, TorqueBasis};
@@ -132,7 +134,6 @@ impl JointRoles {
             ],
             pd: vec![
                 PdJoint {
-                    handover: None,
                     joint: joint_index(JointKind::Hip, stance),
                     law: PdLaw::HatUpright {
                         kp: pd.hat_kp_nm_per_rad,
@@ -140,6 +141,7 @@ impl JointRoles {
                         target: pd.hat_target_deg.to_radians(),
                         share: 1.0,
                     },
+                    handover: None,
                 },
                 stance_knee_pd(stance, pd),
             ],
@@ -176,7 +178,6 @@ impl JointRoles {
         use crate::mpc::config::DoubleSupportJoints;
         let lag = other(lead);
         let hat = |side, share| PdJoint {
-            handover: None,
             joint: joint_index(JointKind::Hip, side),
             law: PdLaw::HatUpright {
                 kp: pd.hat_kp_nm_per_rad,
@@ -184,6 +185,7 @@ impl JointRoles {
                 target: pd.hat_target_deg.to_radians(),
                 share,
             },
+            handover: None,
         };
         let lag_leg = [
             joint_index(JointKind::Hip, lag),
@@ -218,7 +220,6 @@ impl JointRoles {
 /// the clinical flexion `knee_flexion_target_deg` (model angle negative).
 fn stance_knee_pd(side: Side, pd: &crate::mpc::PdSettings) -> PdJoint {
     PdJoint {
-        handover: None,
         joint: joint_index(JointKind::Knee, side),
         law: PdLaw::Angle {
             kp: pd.knee_kp_nm_per_rad,
@@ -226,6 +227,7 @@ fn stance_knee_pd(side: Side, pd: &crate::mpc::PdSettings) -> PdJoint {
             // Clinical knee flexion is the negative model knee angle.
             target: -pd.knee_flexion_target_deg.to_radians(),
         },
+        handover: None,
     }
 }
 

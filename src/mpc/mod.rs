@@ -517,16 +517,21 @@ impl<'a> PeriodController<'a> {
     }
 
     /// The active torque (N·m) the running law applies to the plant at `state`: base, plan
-    /// and PD parts and the tracking term, as the plant receives them.
+    /// and PD parts and the tracking term, after the plant's actuation switches and torque
+    /// limits (`Actuation::breakdown`).
     pub fn applied_torque(&self, state: &PlantState) -> JointVector {
         let command = LawCommand { law: &self.law };
         let (base, control) = command.command(state.t, &state.q, &state.qd);
-        std::array::from_fn(|j| base[j] + control[j])
+        let applied = self
+            .plant
+            .actuation
+            .breakdown(&state.q, &state.qd, &base, &control);
+        std::array::from_fn(|j| applied.base[j] + applied.control[j])
     }
 
     /// Gives each PD joint the decaying offset that makes its torque at the period's start
     /// the one the previous period's law applied (`pd.handover_time_constant_s`; nothing when
-    /// that is 0 or no previous torque is known).
+    /// that is 0 or no previous torque is known). The offsets stay on the law for the period.
     fn hand_over_pd_joints(&mut self, state: &PlantState) {
         let time_constant = self.config.pd.handover_time_constant_s;
         let Some(previous) = self.previous_torque else {
@@ -955,16 +960,6 @@ impl<'a> PeriodController<'a> {
             fd_check(&mut problem, &z0);
         }
         let result = self.solver.solve(&mut problem, &z0);
-        if std::env::var_os("GAITMPC_DEBUG_TC").is_some() && !result.x.is_empty() {
-            let mut out = crate::solver::NlpEval::new(problem.dims());
-            let _ = problem.evaluate(&result.x, crate::solver::EvalLevel::Values, &mut out);
-            eprintln!(
-                "tc t0 {t0:.4} {origin} anchor {:?} plan {:?} roles {:?}",
-                self.step_torque.map(|a| a.map(|v| v.round())),
-                problem.rollout.torques[0].map(|v| v.round()),
-                self.law.roles.mpc
-            );
-        }
         if std::env::var_os("GAITMPC_DEBUG_SQP").is_some() {
             debug_sqp(&mut problem, &z0, &result, t0, origin);
         }

@@ -458,11 +458,10 @@ impl<'a> MpcProblem<'a> {
     }
 
     /// Sets the torque the plant applies at t0 under the running law (N·m; `None`: none
-    /// known), the target of the torque-continuity cost. Clears the cached prediction's
-    /// objective, which depends on it.
+    /// known), the target of the torque-continuity cost (the cached prediction does not
+    /// depend on it; the objective is formed at every evaluation).
     pub fn set_torque_anchor(&mut self, torque: Option<JointVector>) {
         self.torque_anchor = torque;
-        self.last_z.clear();
     }
 
     fn free_end(&self) -> bool {

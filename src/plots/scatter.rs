@@ -15,7 +15,7 @@ struct ScatterFigure<'a> {
     y_desc: &'a str,
     groups: &'a [(&'a str, &'a [(f64, f64)])],
     backgrounds: usize,
-    integer_x: bool,
+    x_axis: XAxis,
 }
 
 impl Figure for ScatterFigure<'_> {
@@ -35,7 +35,7 @@ impl Figure for ScatterFigure<'_> {
             .x_label_area_size(40)
             .y_label_area_size(64)
             .build_cartesian_2d(x_range, y_range)?;
-        if self.integer_x {
+        if self.x_axis == XAxis::Index {
             draw::configure_mesh_with_x_ticks(
                 &mut chart,
                 self.x_desc,
@@ -107,7 +107,7 @@ pub fn scatter(
             y_desc: y_label,
             groups,
             backgrounds,
-            integer_x: x_axis == XAxis::Index,
+            x_axis,
         },
     )
 }
