@@ -482,23 +482,29 @@ mod tests {
     use super::*;
     use crate::basis::{BSplineBasis, BSplineKnots};
 
+    /// A left single support's law (default PD gains, no base torques) on a clamped cubic
+    /// B-spline over [0, 0.3] s with every coefficient `coefficient` (N·m).
+    fn single_support_law(coefficient: f64) -> ControlLaw {
+        let pd = crate::mpc::MpcConfig::default_preset().pd;
+        let basis = BSplineBasis::new(0.0, 0.3, 8, BSplineKnots::Clamped).expect("a basis");
+        ControlLaw {
+            roles: JointRoles::single_support(Side::Left, &pd),
+            base: Arc::new(BaseTorques::zero()),
+            plan: Plan {
+                basis: Arc::new(basis),
+                coefficients: vec![coefficient; 32],
+                end_time: 0.3,
+                path: None,
+            },
+        }
+    }
+
     /// A handed-over PD joint starts at the PD torque plus the whole offset, which then
     /// decays with the time constant (e⁻¹ of it after one), its time derivative matching
     /// central differences; the state derivatives stay the PD's.
     #[test]
     fn a_handover_offset_decays_from_the_start() {
-        let pd = crate::mpc::MpcConfig::default_preset().pd;
-        let basis = BSplineBasis::new(0.0, 0.3, 8, BSplineKnots::Clamped).expect("a basis");
-        let mut law = ControlLaw {
-            roles: JointRoles::single_support(Side::Left, &pd),
-            base: Arc::new(BaseTorques::zero()),
-            plan: Plan {
-                basis: Arc::new(basis),
-                coefficients: vec![0.0; 32],
-                end_time: 0.3,
-                path: None,
-            },
-        };
+        let mut law = single_support_law(0.0);
         let (q, qd) = ([0.1; NQ], [0.2; NQ]);
         let torque_at = |law: &ControlLaw, t: f64| {
             let mut e = TorqueEvaluation::new();
@@ -605,18 +611,7 @@ mod tests {
     /// prediction evaluates does not have it.
     #[test]
     fn tracking_acts_on_the_mpc_joints_of_the_plant_command() {
-        let pd = crate::mpc::MpcConfig::default_preset().pd;
-        let basis = BSplineBasis::new(0.0, 0.3, 8, BSplineKnots::Clamped).expect("a basis");
-        let mut law = ControlLaw {
-            roles: JointRoles::single_support(Side::Left, &pd),
-            base: Arc::new(BaseTorques::zero()),
-            plan: Plan {
-                basis: Arc::new(basis),
-                coefficients: vec![1.0; 32],
-                end_time: 0.3,
-                path: None,
-            },
-        };
+        let mut law = single_support_law(1.0);
         let q: [f64; NQ] = std::array::from_fn(|i| 0.05 * i as f64 - 0.1);
         let qd: [f64; NQ] = std::array::from_fn(|i| 0.3 - 0.07 * i as f64);
         let untracked = LawCommand { law: &law }.command(0.015, &q, &qd).1;
