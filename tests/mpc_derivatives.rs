@@ -225,3 +225,33 @@ fn single_support_derivatives_with_torque_continuity_and_handover() {
     eprintln!("single support, torque continuity: worst relative error {error:.2e} ({at})");
     assert!(error < 1e-6, "{error:e}: {at}");
 }
+
+/// A continuing step's torque-continuity residual: the first double support's controller
+/// (its B-spline from the period's start), the step's NLP 30 ms later (the same state, its
+/// clock moved), where τ(t₀) combines several coefficients of each joint rather than the
+/// first alone.
+#[test]
+fn double_support_derivatives_with_torque_continuity_inside_the_period() {
+    let mut config = MpcConfig::default_preset();
+    config.mpc.initial_guess_normal_moments = false;
+    config.costs.double_support.torque_continuity = 1e-2;
+    let prepared = prepared(config);
+    let mut controller = prepared.period_controller(0, &prepared.initial);
+    controller.set_previous_torque(Some(PREVIOUS_TORQUE));
+    let mut later = prepared.initial.clone();
+    later.t += 0.03;
+    let mut worst = (0.0, String::new());
+    for seed in 1..=3u64 {
+        let errors = controller
+            .derivative_check(&later, 5.0, seed)
+            .expect("the perturbed point evaluates");
+        if errors[0].0 > worst.0 {
+            worst = errors[0].clone();
+        }
+    }
+    let (error, at) = worst;
+    eprintln!(
+        "double support 30 ms in, torque continuity: worst relative error {error:.2e} ({at})"
+    );
+    assert!(error < 1e-6, "{error:e}: {at}");
+}
