@@ -2,7 +2,7 @@
 //! prediction, the heel-off switch and the free end time) against central finite differences
 //! of the whole NLP, at perturbed points of a double and a single support.
 
-use gaitmpc::mpc::MpcConfig;
+use gaitmpc::mpc::{MpcConfig, PeriodController};
 use gaitmpc::plant::PlantState;
 use gaitmpc::run::{self, Inputs};
 
@@ -27,6 +27,11 @@ fn worst_error_after(
 ) -> (f64, String) {
     let mut controller = prepared.period_controller(period, state);
     controller.set_previous_torque(previous);
+    worst_error_of(&mut controller, state)
+}
+
+/// Worst relative error of `controller`'s first-step NLP from `state`, at three seeded points.
+fn worst_error_of(controller: &mut PeriodController<'_>, state: &PlantState) -> (f64, String) {
     let mut worst = (0.0, String::new());
     for seed in 1..=3u64 {
         let errors = controller
@@ -240,16 +245,7 @@ fn double_support_derivatives_with_torque_continuity_inside_the_period() {
     controller.set_previous_torque(Some(PREVIOUS_TORQUE));
     let mut later = prepared.initial.clone();
     later.t += 0.03;
-    let mut worst = (0.0, String::new());
-    for seed in 1..=3u64 {
-        let errors = controller
-            .derivative_check(&later, 5.0, seed)
-            .expect("the perturbed point evaluates");
-        if errors[0].0 > worst.0 {
-            worst = errors[0].clone();
-        }
-    }
-    let (error, at) = worst;
+    let (error, at) = worst_error_of(&mut controller, &later);
     eprintln!(
         "double support 30 ms in, torque continuity: worst relative error {error:.2e} ({at})"
     );

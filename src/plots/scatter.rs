@@ -35,16 +35,11 @@ impl Figure for ScatterFigure<'_> {
             .x_label_area_size(40)
             .y_label_area_size(64)
             .build_cartesian_2d(x_range, y_range)?;
-        if self.x_axis == XAxis::Index {
-            draw::configure_mesh_with_x_ticks(
-                &mut chart,
-                self.x_desc,
-                self.y_desc,
-                &draw::integer_tick,
-            )?;
-        } else {
-            draw::configure_mesh(&mut chart, self.x_desc, self.y_desc)?;
-        }
+        let x_tick: &dyn Fn(&f64) -> String = match self.x_axis {
+            XAxis::Quantity => &draw::tick,
+            XAxis::Index => &draw::integer_tick,
+        };
+        draw::configure_mesh_with_x_ticks(&mut chart, self.x_desc, self.y_desc, x_tick)?;
         for (k, (name, group)) in self.groups.iter().enumerate() {
             // The first groups are the background (small grey dots, lighter to darker); the
             // others are marked.
