@@ -722,9 +722,12 @@ impl<'a> PeriodController<'a> {
                 plant_forces: [[0.0; 2]; NP],
             };
         }
-        if self.law.plan.end_time < min_end {
-            self.law.plan.end_time = min_end;
-        }
+        // A plan whose event is past (or under a minimum horizon away) is re-planned to an
+        // event at least a minimum horizon ahead (`MpcProblem` raises the end-time guess).
+        // The running plan's own end stays: should this re-plan fail, the next step is still
+        // overdue and re-plans again instead of holding the stale plan for another minimum
+        // horizon.
+        let planned_end = self.law.plan.end_time.max(min_end);
         // The thesis's Laguerre basis is re-anchored at every step; carry the plan over.
         if config.mpc.basis == BasisKind::Laguerre
             && (self.law.plan.basis.anchor() - t0).abs() > 1e-12
@@ -734,13 +737,7 @@ impl<'a> PeriodController<'a> {
             let n = config.mpc.basis_functions;
             let blocks = self.law.roles.mpc.len();
             let mut coefficients = vec![0.0; blocks * n];
-            let window = (
-                t0,
-                self.law
-                    .plan
-                    .end_time
-                    .max(t0 + 2.0 * config.mpc.internal_step_s),
-            );
+            let window = (t0, planned_end.max(t0 + 2.0 * config.mpc.internal_step_s));
             for b in 0..blocks {
                 let old = &self.law.plan.coefficients[b * n..(b + 1) * n];
                 if let Ok(c) = refit(
@@ -1456,6 +1453,38 @@ mod tests {
             "planned end {} at t {}",
             overdue.planned_end_s,
             state.t
+        );
+    }
+
+    /// A failed overdue re-plan leaves the running plan's (past) event in place, so the next
+    /// step re-plans again instead of holding the stale plan for another minimum horizon.
+    /// One SQP iteration per step and no recovery solves, so the overdue re-plan from DS1's
+    /// first plan 1.5 windows past its event is not applied.
+    #[test]
+    fn a_failed_overdue_re_plan_is_retried_at_the_next_step() {
+        let mut config = MpcConfig::default_preset();
+        config.mpc.step_iterations = 1;
+        config.mpc.recovery_iterations = 0;
+        let prepared = subject2_normal(config);
+        let window = prepared.inputs.config.mpc.control_window_s;
+        let mut state = prepared.initial.clone();
+        let mut controller = prepared.period_controller(0, &state);
+        assert!(controller.plan_step(&state, true, false).applied);
+        let planned_end = controller.plan().end_time;
+        state.t = planned_end + 1.5 * window;
+        let failed = controller.plan_step(&state, false, false);
+        assert!(
+            !failed.held && !failed.applied && failed.sqp_iterations > 0,
+            "{}",
+            failed.status
+        );
+        assert_eq!(controller.plan().end_time, planned_end);
+        state.t += window;
+        let retried = controller.plan_step(&state, false, false);
+        assert!(
+            !retried.held && retried.sqp_iterations > 0,
+            "{}",
+            retried.status
         );
     }
 
