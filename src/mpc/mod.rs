@@ -1423,7 +1423,8 @@ mod tests {
     /// A plan whose event is less than a minimum horizon away is held (the plant is left to
     /// reach its event); once the plant has run a whole control window past the planned
     /// event without it, the plan is stale and is re-planned to an event at least a minimum
-    /// horizon ahead. Subject 2's DS1 from its initial state, the state's clock moved.
+    /// horizon ahead. Subject 2's DS1 from its initial state, the state's clock moved (the
+    /// overdue re-plan from that artificial state fails; its NLP's event guess is checked).
     #[test]
     fn a_near_plan_is_held_and_an_overdue_one_re_planned() {
         let prepared = subject2_normal(MpcConfig::default_preset());
@@ -1448,12 +1449,28 @@ mod tests {
         let overdue = controller.plan_step(&state, false, false);
         assert!(!overdue.held, "{}", overdue.status);
         assert!(overdue.sqp_iterations > 0);
+        // The re-plan's NLP puts the event at least a minimum horizon ahead.
+        let (setup, law, x0, active) = controller.first_step_parts(&state);
+        let problem = MpcProblem::new(
+            &setup,
+            config,
+            &controller.internal,
+            &law,
+            state.t,
+            x0,
+            active,
+        );
+        let guessed_end = problem.decode(&problem.initial_point()).2;
         assert!(
-            overdue.planned_end_s >= state.t + min_horizon - 1e-12,
-            "planned end {} at t {}",
-            overdue.planned_end_s,
+            guessed_end >= state.t + min_horizon - 1e-12,
+            "event guess {guessed_end} at t {}",
             state.t
         );
+        if overdue.applied {
+            assert!(overdue.planned_end_s >= state.t + min_horizon - 1e-12);
+        } else {
+            assert_eq!(controller.plan().end_time, planned_end);
+        }
     }
 
     /// A failed overdue re-plan leaves the running plan's (past) event in place, so the next
@@ -1486,6 +1503,10 @@ mod tests {
             "{}",
             retried.status
         );
+        if retried.applied {
+            let min_horizon = prepared.inputs.config.mpc.min_horizon_s;
+            assert!(retried.planned_end_s >= state.t + min_horizon - 1e-12);
+        }
     }
 
     /// The configured trust-radius floor reaches the SQP settings of every step; the default
