@@ -48,11 +48,19 @@ fn worst_error_of(controller: &mut PeriodController<'_>, state: &PlantState) -> 
 /// Worst relative error of the first double support (from left heel strike) at perturbations
 /// of zero coefficients, with `adjust` applied to the default configuration.
 fn double_support_error(adjust: impl FnOnce(&mut MpcConfig)) -> (f64, String) {
+    double_support_error_after(None, adjust)
+}
+
+/// [`double_support_error`] for a first step after a period that left `previous` torques.
+fn double_support_error_after(
+    previous: Option<[f64; 6]>,
+    adjust: impl FnOnce(&mut MpcConfig),
+) -> (f64, String) {
     let mut config = MpcConfig::default_preset();
     config.mpc.initial_guess_normal_moments = false;
     adjust(&mut config);
     let prepared = prepared(config);
-    worst_error(&prepared, 0, &prepared.initial)
+    worst_error_after(&prepared, 0, &prepared.initial, previous)
 }
 
 /// Double support at perturbations of zero coefficients.
@@ -143,13 +151,21 @@ fn double_support_derivatives_with_the_soft_toe_down_height() {
 /// Worst error of the single support from the first Table 4.1 toe-off pose, with the
 /// heel-off switch predicted and `adjust` applied to the default configuration.
 fn single_support_error(adjust: impl FnOnce(&mut MpcConfig)) -> (f64, String) {
+    single_support_error_after(None, adjust)
+}
+
+/// [`single_support_error`] for a first step after a period that left `previous` torques.
+fn single_support_error_after(
+    previous: Option<[f64; 6]>,
+    adjust: impl FnOnce(&mut MpcConfig),
+) -> (f64, String) {
     let mut config = MpcConfig::default_preset();
     config.mpc.single_support_switches = true;
     adjust(&mut config);
     let prepared = prepared(config);
     let state =
         gaitmpc::study::first_table_4_1_toe_off(&prepared).expect("a reachable toe-off pose");
-    worst_error(&prepared, 1, &state)
+    worst_error_after(&prepared, 1, &state, previous)
 }
 
 /// With the stance foot flat and the heel-off switch predicted, the decision vector holds the
@@ -205,12 +221,10 @@ const PREVIOUS_TORQUE: [f64; 6] = [40.0, -60.0, 25.0, -35.0, 80.0, -50.0];
 /// through ∂τ/∂t). A first step: τ(t₀) depends on each joint's first coefficient alone.
 #[test]
 fn double_support_derivatives_with_torque_continuity_and_handover() {
-    let mut config = MpcConfig::default_preset();
-    config.mpc.initial_guess_normal_moments = false;
-    config.costs.double_support.torque_continuity = 1e-2;
-    config.pd.handover_time_constant_s = 0.04;
-    let prepared = prepared(config);
-    let (error, at) = worst_error_after(&prepared, 0, &prepared.initial, Some(PREVIOUS_TORQUE));
+    let (error, at) = double_support_error_after(Some(PREVIOUS_TORQUE), |c| {
+        c.costs.double_support.torque_continuity = 1e-2;
+        c.pd.handover_time_constant_s = 0.04;
+    });
     eprintln!("double support, torque continuity: worst relative error {error:.2e} ({at})");
     assert!(error < 1e-6, "{error:e}: {at}");
 }
@@ -219,14 +233,10 @@ fn double_support_derivatives_with_torque_continuity_and_handover() {
 /// stance hip's PD handed over, their offsets decaying through the heel-off switch).
 #[test]
 fn single_support_derivatives_with_torque_continuity_and_handover() {
-    let mut config = MpcConfig::default_preset();
-    config.mpc.single_support_switches = true;
-    config.costs.single_support.torque_continuity = 1e-2;
-    config.pd.handover_time_constant_s = 0.04;
-    let prepared = prepared(config);
-    let state =
-        gaitmpc::study::first_table_4_1_toe_off(&prepared).expect("a reachable toe-off pose");
-    let (error, at) = worst_error_after(&prepared, 1, &state, Some(PREVIOUS_TORQUE));
+    let (error, at) = single_support_error_after(Some(PREVIOUS_TORQUE), |c| {
+        c.costs.single_support.torque_continuity = 1e-2;
+        c.pd.handover_time_constant_s = 0.04;
+    });
     eprintln!("single support, torque continuity: worst relative error {error:.2e} ({at})");
     assert!(error < 1e-6, "{error:e}: {at}");
 }

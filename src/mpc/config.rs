@@ -370,6 +370,16 @@ pub struct Costs {
     pub double_support: DoubleSupportCosts,
 }
 
+impl Costs {
+    /// The torque-continuity weight of a period of `kind` (1/(N·m)²; 0: off).
+    pub fn torque_continuity(&self, kind: crate::mpc::PeriodKind) -> f64 {
+        match kind {
+            crate::mpc::PeriodKind::SingleSupport => self.single_support.torque_continuity,
+            crate::mpc::PeriodKind::DoubleSupport => self.double_support.torque_continuity,
+        }
+    }
+}
+
 /// Constraints of the MPC problems.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -686,7 +686,11 @@ impl<'a> PeriodController<'a> {
     fn plan_step(&mut self, state: &PlantState, first: bool, fresh: bool) -> StepStats {
         let t0 = state.t;
         let config = self.config;
-        self.step_torque = if first {
+        // The torque-continuity target, only when the cost is on: the applied torque is one
+        // law evaluation and one actuation breakdown per step.
+        self.step_torque = if config.costs.torque_continuity(self.setup.kind) <= 0.0 {
+            None
+        } else if first {
             self.previous_torque
         } else {
             Some(self.applied_torque(state))

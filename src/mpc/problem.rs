@@ -1251,10 +1251,7 @@ impl<'a> MpcProblem<'a> {
             }
         }
         // ---- torque continuity: the new plan starts from the torque the plant applies ----
-        let continuity_w = match setup.kind {
-            PeriodKind::SingleSupport => weights.single_support.torque_continuity,
-            PeriodKind::DoubleSupport => weights.double_support.torque_continuity,
-        };
+        let continuity_w = weights.torque_continuity(setup.kind);
         if continuity_w > 0.0
             && let Some(anchor) = self.torque_anchor
         {
