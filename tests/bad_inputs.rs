@@ -725,3 +725,149 @@ fn simulate_rejects_an_out_folder_under_a_file_before_simulating() {
     );
     std::fs::remove_dir_all(&tmp).unwrap();
 }
+
+/// `--out .` or `--out ..` with `--force`, run inside a folder gait wrote, is refused up
+/// front: replacing the working folder (or one holding it) would delete the folder the
+/// program runs in (it used to empty the folder and write nothing). Exit 2, the folder as it
+/// was.
+#[test]
+fn force_does_not_replace_the_working_folder() {
+    let tmp = scratch("working");
+    let run_dir = tmp.join("run");
+    std::fs::create_dir_all(&run_dir).unwrap();
+    for marker in ["summary.json", "config.toml", "trajectory.csv"] {
+        std::fs::write(run_dir.join(marker), "kept\n").unwrap();
+    }
+    for out_arg in [".", "..", "./", "../run"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_gait"))
+            .args(["simulate", "--out", out_arg, "--force", "--no-plots", "-q"])
+            .current_dir(&run_dir)
+            .output()
+            .expect("the gait binary runs");
+        let problems = rejected_problems(&out, &["current folder".to_string()]);
+        assert!(
+            problems.is_empty(),
+            "--out {out_arg}: {}",
+            problems.join("\n")
+        );
+        assert_eq!(
+            entries(&run_dir),
+            ["config.toml", "summary.json", "trajectory.csv"],
+            "--out {out_arg}: the folder changed"
+        );
+        assert_eq!(
+            entries(&tmp),
+            ["run"],
+            "--out {out_arg}: something written beside"
+        );
+    }
+    std::fs::remove_dir_all(&tmp).unwrap();
+}
+
+/// A study's `--out` under a regular file is rejected before the study runs, as simulate's
+/// is: exit 2, the file named, nothing written.
+#[test]
+fn study_rejects_an_out_folder_under_a_file_before_running() {
+    let tmp = scratch("study-under-file");
+    let blocker = tmp.join("a_file");
+    std::fs::write(&blocker, "x\n").unwrap();
+    let out_dir = blocker.join("study");
+    let out = gait(&["study", "ic", "--out", &out_dir.to_string_lossy(), "-q"]);
+    let problems = rejected_problems(
+        &out,
+        &[
+            blocker.to_string_lossy().into_owned(),
+            "not a folder".to_string(),
+        ],
+    );
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+    assert_eq!(entries(&tmp), ["a_file"], "something was written");
+    std::fs::remove_dir_all(&tmp).unwrap();
+}
+
+/// `gait subject show` validates what `gait simulate` does: a condition whose defect shows
+/// only when the layers are resolved (no layer sets the lock's angle; hard stops inside the
+/// joint's normal range from defaults.toml) exits 2 with the error on stderr, as simulate
+/// would (it used to print the error inside the table and exit 0).
+#[test]
+fn subject_show_rejects_conditions_that_fail_to_resolve() {
+    let tmp = scratch("show-resolve");
+    let afo = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/subjects/conditions/afo_right.toml"
+    ))
+    .unwrap();
+    let normal = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/subjects/conditions/normal.toml"
+    ))
+    .unwrap();
+    assert!(afo.contains("angle_deg = 0.0\n"));
+    let cases = [
+        (
+            "no_lock_angle.toml",
+            afo.replace("angle_deg = 0.0\n", ""),
+            vec!["joints.ankle_r.lock.angle_deg", "missing"],
+        ),
+        (
+            "stop_inside_range.toml",
+            format!("{normal}\n[joints.knee_r]\nhard_stop_deg = [10.0, 20.0]\n"),
+            vec!["joints.knee_r.hard_stop_deg", "outside the normal range"],
+        ),
+    ];
+    for (name, text, needles) in cases {
+        let path = tmp.join(name);
+        std::fs::write(&path, text).unwrap();
+        let path = path.to_string_lossy().into_owned();
+        let mut expected = vec![name.to_string()];
+        expected.extend(needles.iter().map(|s| s.to_string()));
+        for args in [
+            vec!["subject", "show", "subject2", "--condition", &path],
+            vec!["simulate", "--condition", &path, "--out", "unused", "-q"],
+        ] {
+            let out = gait(&args);
+            let problems = rejected_problems(&out, &expected);
+            assert!(problems.is_empty(), "{args:?}: {}", problems.join("\n"));
+        }
+    }
+    assert!(
+        !Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("unused")
+            .exists()
+    );
+    std::fs::remove_dir_all(&tmp).unwrap();
+}
+
+/// A condition whose `measured_gait` the subject has no record of (a typo, or a condition
+/// not measured, as Subject 4's AFO walking) is compared with the subject's normal gait, and
+/// both `subject show` and `simulate` say so.
+#[test]
+fn an_unmeasured_condition_is_said_to_use_the_normal_gait() {
+    let tmp = scratch("unmeasured");
+    let afo = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/subjects/conditions/afo_right.toml"
+    ))
+    .unwrap();
+    let path = tmp.join("typo.toml");
+    std::fs::write(
+        &path,
+        afo.replace(
+            "measured_gait = \"afo_right\"",
+            "measured_gait = \"afo_rigth\"",
+        ),
+    )
+    .unwrap();
+    let path = path.to_string_lossy().into_owned();
+    let show = gait(&["subject", "show", "subject2", "--condition", &path]);
+    assert_eq!(status(&show), Some(0));
+    assert!(
+        text(&show.stdout)
+            .contains("afo_rigth (not measured for subject2: its normal gait is used instead)"),
+        "{}",
+        text(&show.stdout)
+    );
+    let four = gait(&["subject", "show", "subject4", "--condition", "afo-right"]);
+    assert!(text(&four.stdout).contains("not measured for subject4"));
+    std::fs::remove_dir_all(&tmp).unwrap();
+}

@@ -48,6 +48,7 @@ pub fn subject_show(file: &str, condition: &str) -> Result<ExitCode, CliError> {
     let condition = gaitmpc::subject::load_condition(condition)?;
     // Resolving the parameters validates the combination before anything is printed.
     gaitmpc::subject::model_parameters(&subject, &condition, &ParameterOptions::default())?;
+    gaitmpc::subject::actuation(&subject, &condition)?;
     print!(
         "{}",
         gaitmpc::subject::show(&subject, &condition, &ParameterOptions::default())

@@ -48,27 +48,16 @@ pub fn load_inputs(args: &SimulateArgs) -> Result<(Inputs, PathBuf), CliError> {
         Some(dir) => dir.clone(),
         None => run::default_run_dir(&subject.id, &condition.name),
     };
-    if out.exists() && !args.force {
-        return Err(CliError::Input(format!(
+    // Refused before simulating: an existing folder without `--force`, a file or a folder
+    // gait did not write (`--force` or not), the working folder, a place that cannot be
+    // written.
+    run::check_output_folder(&out, run::RUN_FOLDER, args.force).map_err(|e| match e {
+        run::RunFolderError::Exists(dir) => CliError::Input(format!(
             "{}: exists already (use --force to replace it, or --out to choose another folder)",
-            out.display()
-        )));
-    }
-    // The nearest existing ancestor must be a folder, or writing would fail after simulating.
-    if let Some(ancestor) = out
-        .ancestors()
-        .skip(1)
-        .find(|a| !a.as_os_str().is_empty() && a.exists())
-        && !ancestor.is_dir()
-    {
-        return Err(CliError::Input(format!(
-            "{}: cannot hold the run folder {} (it is not a folder)",
-            ancestor.display(),
-            out.display()
-        )));
-    }
-    // A file, or a folder gait did not write, is refused (`--force` or not).
-    run::check_replaceable(&out, run::RUN_FOLDER).map_err(|e| CliError::Input(e.to_string()))?;
+            dir.display()
+        )),
+        other => CliError::Input(other.to_string()),
+    })?;
     Ok((
         Inputs::new(subject, condition, config, args.strides as usize),
         out,
@@ -80,6 +69,26 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, CliError> {
     let (inputs, out) = load_inputs(args)?;
     let strides = inputs.strides;
     let prepared = run::prepare(inputs)?;
+    let asked = &prepared.inputs.condition.measured_gait;
+    if *asked != prepared.measured_gait {
+        let records: Vec<&str> = prepared
+            .inputs
+            .subject
+            .gait
+            .keys()
+            .map(String::as_str)
+            .collect();
+        eprintln!(
+            "note: {} has no measured gait '{asked}' (the condition's measured_gait; its records: {}); the targets and the acceptance bounds use '{}'",
+            prepared.inputs.subject.file,
+            if records.is_empty() {
+                "none".to_string()
+            } else {
+                records.join(", ")
+            },
+            prepared.measured_gait
+        );
+    }
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {

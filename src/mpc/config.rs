@@ -835,9 +835,29 @@ impl MpcConfig {
         if let Some(v) = t.upward_velocity_mps {
             check_range(ctx, "targets.upward_velocity_mps", v, -1.0, 1.0, "m/s")?;
         }
+        // Both given: the cadence they imply, 60·v/L steps/min, must be a walking one (chosen
+        // wide: slow walking is about 60–80 steps/min and fast about 130–140, running from
+        // about 160–180; each alone being within its range does not make the pair a walk).
+        if let (Some(step), Some(speed)) = (t.step_length_m, t.speed_mps) {
+            let cadence = 60.0 * speed / step;
+            if !(CADENCE_RANGE_STEPS_PER_MIN.0..=CADENCE_RANGE_STEPS_PER_MIN.1).contains(&cadence) {
+                return Err(ctx
+                    .error(InputErrorKind::Inconsistent, "targets.speed_mps")
+                    .value(format!("{speed} m/s with targets.step_length_m = {step} m"))
+                    .detail(format!(
+                        "together a cadence of {cadence:.0} steps/min (a cycle of {:.2} s); allowed {}–{} steps/min",
+                        2.0 * step / speed,
+                        CADENCE_RANGE_STEPS_PER_MIN.0,
+                        CADENCE_RANGE_STEPS_PER_MIN.1
+                    )));
+            }
+        }
         Ok(())
     }
 }
+
+/// The cadences (steps/min) a `[targets]` step length and speed given together may imply.
+pub const CADENCE_RANGE_STEPS_PER_MIN: (f64, f64) = (40.0, 180.0);
 
 /// Merges `top` into `base` recursively (tables merge, other values replace).
 fn merge(base: &mut toml::Table, top: toml::Table) {

@@ -30,6 +30,15 @@ pub enum RunFolderError {
     /// The path exists and is not a folder.
     #[error("{0}: exists and is not a folder")]
     NotAFolder(PathBuf),
+    /// The folder is the working folder or holds it (`--out .`, `--out ..`): replacing it
+    /// would delete the folder the program runs in.
+    #[error(
+        "{0}: is the current folder or holds it; gait replaces a folder whole, so choose an --out beside or below it"
+    )]
+    HoldsWorkingFolder(PathBuf),
+    /// The folder's place cannot be written (no permission, or not a folder).
+    #[error("{0}: cannot hold the {1} folder {2}: {3}")]
+    NotWritable(PathBuf, &'static str, PathBuf, String),
     /// A file system operation failed.
     #[error("{path}: {source}")]
     Io {
@@ -510,6 +519,63 @@ pub fn check_replaceable(dir: &Path, kind: FolderKind) -> Result<(), RunFolderEr
     ))
 }
 
+/// `dir` made absolute (against the working folder) with its `.` and `..` components
+/// resolved lexically, so that it has a file name and a parent: `.` names the working folder
+/// itself, not a folder called ".".
+pub fn normalized(dir: &Path) -> Result<PathBuf, RunFolderError> {
+    use std::path::Component;
+    let absolute = std::path::absolute(dir).map_err(io_error(dir))?;
+    let mut out = PathBuf::new();
+    for component in absolute.components() {
+        match component {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                out.pop();
+            }
+            other => out.push(other),
+        }
+    }
+    Ok(out)
+}
+
+/// Checks, before anything is simulated, that the output folder `dir` of `kind` can be
+/// written: it does not exist (or `force` is given and [`check_replaceable`] allows it), it
+/// is neither the working folder nor one holding it, and its nearest existing ancestor is a
+/// folder in which a folder can be created (probed with an empty hidden folder, removed at
+/// once). Returns the [`normalized`] path, which [`write_whole`] then writes.
+pub fn check_output_folder(
+    dir: &Path,
+    kind: FolderKind,
+    force: bool,
+) -> Result<PathBuf, RunFolderError> {
+    if dir.exists() && !force {
+        return Err(RunFolderError::Exists(dir.to_path_buf()));
+    }
+    let path = normalized(dir)?;
+    let working = std::env::current_dir()
+        .ok()
+        .and_then(|w| normalized(&w).ok());
+    if path.file_name().is_none() || working.is_some_and(|w| w.starts_with(&path)) {
+        return Err(RunFolderError::HoldsWorkingFolder(dir.to_path_buf()));
+    }
+    check_replaceable(&path, kind)?;
+    let ancestor = path
+        .ancestors()
+        .skip(1)
+        .find(|a| a.exists())
+        .unwrap_or(Path::new("/"));
+    let refuse = |reason: String| {
+        RunFolderError::NotWritable(ancestor.to_path_buf(), kind.0, dir.to_path_buf(), reason)
+    };
+    if !ancestor.is_dir() {
+        return Err(refuse("it is not a folder".into()));
+    }
+    let probe = ancestor.join(format!(".gait-probe-{}", std::process::id()));
+    std::fs::create_dir(&probe).map_err(|e| refuse(e.to_string()))?;
+    let _ = std::fs::remove_dir(&probe);
+    Ok(path)
+}
+
 /// Writes the folder `dir` whole: `fill` writes into a hidden sibling
 /// (`.NAME.partial-PID`, `fallback_name` when `dir` has no name), which then replaces `dir`.
 /// On an error the sibling is removed and `dir` is left as it was; `io_error` names the path
@@ -520,6 +586,22 @@ pub fn write_whole<T, E>(
     io_error: impl Fn(&Path, std::io::Error) -> E,
     fill: impl FnOnce(&Path) -> Result<T, E>,
 ) -> Result<T, E> {
+    let dir = &std::path::absolute(dir).map_err(|e| io_error(dir, e))?;
+    if dir.components().next_back().is_some_and(|c| {
+        matches!(
+            c,
+            std::path::Component::CurDir | std::path::Component::ParentDir
+        )
+    }) {
+        // A name ending in `.` or `..` would stage inside the folder it replaces.
+        return Err(io_error(
+            dir,
+            std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "ends in . or ..: give the folder by its name",
+            ),
+        ));
+    }
     let parent = dir
         .parent()
         .filter(|p| !p.as_os_str().is_empty())

@@ -21,8 +21,8 @@ use crate::subject::{
 use serde::Serialize;
 
 pub use folder::{
-    FolderKind, RUN_FOLDER, RunFolderError, STUDY_FOLDER, check_replaceable, default_run_dir,
-    write_run_folder, write_whole,
+    FolderKind, RUN_FOLDER, RunFolderError, STUDY_FOLDER, check_output_folder, check_replaceable,
+    default_run_dir, normalized, write_run_folder, write_whole,
 };
 
 /// What a simulation is asked to do.
@@ -158,7 +158,7 @@ pub fn prepare(mut inputs: Inputs) -> Result<Prepared, InputError> {
         InputError::new(&subject.file, InputErrorKind::MissingField)
             .field(format!("gait.{measured}.{field}"))
             .detail(format!(
-                "needed as a target unless the configuration's [targets] gives it (condition `{}`)",
+                "needed as a target (or the record's stride_length_m or step_length_m) unless the configuration's [targets] gives one (condition `{}`)",
                 condition.name
             ))
     };
@@ -187,7 +187,7 @@ pub fn prepare(mut inputs: Inputs) -> Result<Prepared, InputError> {
             speed_from_step_length(step),
             TargetSource::SpeedFromStep,
         ),
-        (None, None) => return Err(missing("walking_speed_mps")),
+        (None, None) => return Err(missing("speed_mps")),
     };
     let clinical = resolved.clinical;
     let bands = normative::angle_bands(AngleSource::Winter);

@@ -831,6 +831,58 @@ fn validate_gait(ctx: &SourceContext, p: &str, g: &MeasuredGait) -> Result<(), I
             )?;
         }
     }
+    validate_gait_phases(ctx, p, g)
+}
+
+/// A side's stance and swing times, and the double support, each shorter than that side's
+/// cycle (`cycle_time_per_side_s`, else `cycle_time_s`): each is a part of the cycle.
+fn validate_gait_phases(ctx: &SourceContext, p: &str, g: &MeasuredGait) -> Result<(), InputError> {
+    let cycle = mean(&g.cycle_time_s);
+    for side in [Side::Left, Side::Right] {
+        let side_name = match side {
+            Side::Left => "left",
+            Side::Right => "right",
+        };
+        let Some(side_cycle) = side_mean(&g.cycle_time_per_side_s, side).or(cycle) else {
+            continue;
+        };
+        for (name, part) in [
+            ("stance_time_s", &g.stance_time_s),
+            ("swing_time_s", &g.swing_time_s),
+        ] {
+            if let Some(time) = side_mean(part, side)
+                && time >= side_cycle
+            {
+                let field = format!("{p}.{name}.{side_name}");
+                let in_table =
+                    super::tomlpath::line_of_path(&ctx.text, &format!("{field}.mean")).is_some();
+                let field = if in_table {
+                    format!("{field}.mean")
+                } else {
+                    field
+                };
+                return Err(ctx
+                    .error(InputErrorKind::Inconsistent, &field)
+                    .value(time)
+                    .detail(format!(
+                        "must be shorter than the {side_name} cycle time {side_cycle} s (a part of the cycle)"
+                    )));
+            }
+        }
+    }
+    if let (Some(double), Some(cycle)) = (mean(&g.double_support_s), cycle)
+        && double >= cycle
+    {
+        return Err(ctx
+            .error(
+                InputErrorKind::Inconsistent,
+                &format!("{p}.double_support_s"),
+            )
+            .value(double)
+            .detail(format!(
+                "must be shorter than the cycle time {cycle} s (a part of the cycle)"
+            )));
+    }
     Ok(())
 }
 

@@ -175,10 +175,29 @@ fn validate(c: &Condition) -> Result<(), InputError> {
             .allowed("lower-case letters, digits and '_'"));
     }
     validate_overrides(ctx, "", &c.overrides)?;
+    let mut orthosis_fractions = 0.0;
+    let mut last_fraction = None;
     for segment in Segment::ALL {
         if let Some(spec) = c.segments.get(segment) {
             validate_segment(ctx, &format!("segments.{segment}"), segment, spec)?;
+            for (i, m) in spec.added_masses.iter().enumerate() {
+                if let Some(f) = m.orthosis_mass_fraction {
+                    orthosis_fractions += f;
+                    last_fraction = Some(format!(
+                        "segments.{segment}.added_masses[{i}].orthosis_mass_fraction"
+                    ));
+                }
+            }
         }
+    }
+    // The orthosis's parts share its one mass.
+    if let Some(field) = last_fraction
+        && orthosis_fractions > 1.0 + 1e-9
+    {
+        return Err(ctx
+            .error(InputErrorKind::Inconsistent, &field)
+            .value(format!("fractions summing to {orthosis_fractions}"))
+            .detail("the added masses' orthosis_mass_fraction values share one orthosis mass: their sum must be at most 1"));
     }
     Ok(())
 }

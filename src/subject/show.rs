@@ -202,8 +202,16 @@ pub fn show(subject: &Subject, condition: &Condition, options: &ParameterOptions
     }
     let _ = writeln!(
         out,
-        "  compared with measured gait: {}",
-        condition.measured_gait
+        "  compared with measured gait: {}{}",
+        condition.measured_gait,
+        if subject.measured_gait(&condition.measured_gait).is_some() {
+            String::new()
+        } else {
+            format!(
+                " (not measured for {}: its normal gait is used instead)",
+                subject.id
+            )
+        }
     );
     if condition.overrides.is_empty() && condition.segments.is_empty() {
         let _ = writeln!(out, "  no overrides");
