@@ -601,6 +601,17 @@ fn model_eval_rejects_bad_vectors_naming_the_option() {
             ],
             vec!["--qd", "y", "finite"],
         ),
+        (
+            vec![
+                "model",
+                "eval",
+                "--q",
+                "0,0.95,0,0.1,-0.2,0.05,-0.1,-0.3,0",
+                "--qd",
+                "0,0,0,1e200,0,0,0,0,0",
+            ],
+            vec!["--qd", "hip_r", "out of range", "1e3"],
+        ),
         (vec!["model", "eval", "--q", ""], vec!["--q"]),
         (vec!["model", "eval"], vec!["--q"]),
     ] {

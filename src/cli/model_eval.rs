@@ -27,6 +27,9 @@ pub struct EvalArgs {
     pub json: bool,
 }
 
+/// Largest magnitude of a `--q` or `--qd` entry.
+const MAX_COORDINATE_MAGNITUDE: f64 = 1e3;
+
 fn parse_vector(name: &str, text: &str) -> Result<Vector, CliError> {
     let values: Result<Vec<f64>, _> = text.split(',').map(|s| s.trim().parse::<f64>()).collect();
     let values = values.map_err(|e| {
@@ -44,6 +47,18 @@ fn parse_vector(name: &str, text: &str) -> Result<Vector, CliError> {
     if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         return Err(CliError::Input(format!(
             "--{name}: {} = {v} is not a finite number",
+            eom::COORDINATES[i]
+        )));
+    }
+    // Far beyond any pose or motion of a body (m, rad, m/s, rad/s), and small enough that
+    // the mass matrix, bias and energies stay finite.
+    if let Some((i, v)) = values
+        .iter()
+        .enumerate()
+        .find(|(_, v)| v.abs() > MAX_COORDINATE_MAGNITUDE)
+    {
+        return Err(CliError::Input(format!(
+            "--{name}: {} = {v:e} is out of range (allowed: -{MAX_COORDINATE_MAGNITUDE:e}..={MAX_COORDINATE_MAGNITUDE:e})",
             eom::COORDINATES[i]
         )));
     }

@@ -31,7 +31,7 @@ pub struct SimulateArgs {
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
-    /// Skip the plots and the report (faster; `gait report DIR` draws them later).
+    /// Skip the plots, the report and motion.mot (faster; `gait report DIR` writes them later).
     #[arg(long)]
     pub no_plots: bool,
 }

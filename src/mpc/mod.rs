@@ -237,6 +237,9 @@ pub struct PeriodController<'a> {
     /// The active torque the plant applied at this period's start under the previous
     /// period's law (N·m), if there was one: the torque-continuity target of the first step.
     previous_torque: Option<JointVector>,
+    /// The first solve's starting coefficients when they differ from the running plan's
+    /// (torque continuity: [`set_previous_torque`](Self::set_previous_torque)).
+    first_guess: Option<Vec<f64>>,
     /// The torque-continuity target of the step being solved.
     step_torque: Option<JointVector>,
 }
@@ -368,6 +371,7 @@ impl<'a> PeriodController<'a> {
             seed: None,
             first_plan: None,
             previous_torque: None,
+            first_guess: None,
             step_torque: None,
             recovery_solves_left: config.mpc.recovery_solves,
         }
@@ -511,9 +515,30 @@ impl<'a> PeriodController<'a> {
     }
 
     /// The active torque the plant applied at this period's start under the previous
-    /// period's law (N·m): the first plan's torque-continuity target.
+    /// period's law (N·m): the first plan's torque-continuity target. With torque continuity
+    /// on for this period and the clamped B-spline basis (τ(t_start) = base + c₀), the plan
+    /// the plant runs until a first plan is applied has each MPC joint's first coefficient
+    /// set to `previous − base(t_start)` (within the coefficient bound |c| ≤ τ_max), so the
+    /// torques run on continuously should the first solve fail; that solve still starts from
+    /// the unchanged guess (`first_guess`).
     pub fn set_previous_torque(&mut self, torque: Option<JointVector>) {
         self.previous_torque = torque;
+        let Some(previous) = torque else {
+            return;
+        };
+        if self.config.costs.torque_continuity(self.setup.kind) <= 0.0
+            || self.config.mpc.basis != BasisKind::Bspline
+        {
+            return;
+        }
+        let n = self.law.plan.functions();
+        let start = self.setup.start_time;
+        self.first_guess = Some(self.law.plan.coefficients.clone());
+        for (b, &joint) in self.law.roles.mpc.iter().enumerate() {
+            let limit = self.setup.torque_limits[joint];
+            let base = self.law.base.eval(joint, start).0;
+            self.law.plan.coefficients[b * n] = (previous[joint] - base).clamp(-limit, limit);
+        }
     }
 
     /// The active torque (N·m) the running law applies to the plant at `state`: base, plan
@@ -591,7 +616,12 @@ impl<'a> PeriodController<'a> {
         let coefficients = self.law.roles.mpc.len() * self.law.plan.functions();
         let mut setup = self.setup.clone();
         setup.heel_off_guess = self.heel_off_time.unwrap_or(setup.heel_off_guess);
-        (setup, self.law.clone(), x0, (0..coefficients).collect())
+        // The law the first solve starts from.
+        let mut law = self.law.clone();
+        if let Some(guess) = &self.first_guess {
+            law.plan.coefficients.clone_from(guess);
+        }
+        (setup, law, x0, (0..coefficients).collect())
     }
 
     /// Diagnostic and test hook: the NLP of a first step from `state`, at its warm start with
@@ -782,6 +812,9 @@ impl<'a> PeriodController<'a> {
         // plan), then the recovery candidates, tried only while no plan may be applied.
         let mut candidates: Vec<(Plan, &'static str)> = Vec::new();
         let mut primary = self.law.plan.clone();
+        if let Some(guess) = self.first_guess.take() {
+            primary.coefficients = guess;
+        }
         let continued = config.mpc.basis == BasisKind::Bspline && self.continuation.is_some();
         if let Some((coefficients, end_time)) = self.continuation.take()
             && config.mpc.basis == BasisKind::Bspline
@@ -1421,6 +1454,51 @@ mod tests {
                 );
             }
             assert_eq!(live.objective, all.objective);
+        }
+    }
+
+    /// With torque continuity on, the plan a period starts with (what the plant runs until a
+    /// first plan is applied) applies the previous period's torque at the period's start on
+    /// every MPC joint, while the first solve starts from the guess as it was; with it off
+    /// nothing changes. Subject 2's first single support from the first Table 4.1 pose, a previous torque
+    /// within the limits.
+    #[test]
+    fn the_starting_plan_runs_on_from_the_previous_torque_under_continuity() {
+        let previous: JointVector = [-40.0, 25.0, 60.0, -15.0, 10.0, 35.0];
+        for continuity in [0.0, 1e-3] {
+            let mut config = MpcConfig::default_preset();
+            config.costs.single_support.torque_continuity = continuity;
+            let prepared = subject2_normal(config);
+            let state = crate::study::first_table_4_1_toe_off(&prepared).expect("a reachable pose");
+            let mut controller = prepared.period_controller(1, &state);
+            let before = controller.applied_torque(&state);
+            let plan_before = controller.plan().coefficients.clone();
+            controller.set_previous_torque(Some(previous));
+            let after = controller.applied_torque(&state);
+            let mpc_joints = controller.law.roles.mpc.clone();
+            for j in 0..previous.len() {
+                if continuity > 0.0 && mpc_joints.contains(&j) {
+                    assert!(
+                        (after[j] - previous[j]).abs() < 1e-9,
+                        "joint {j}: {} against the previous {}",
+                        after[j],
+                        previous[j]
+                    );
+                    assert!(
+                        (before[j] - previous[j]).abs() > 1.0,
+                        "joint {j} already there"
+                    );
+                } else {
+                    assert_eq!(after[j], before[j], "joint {j} changed");
+                }
+            }
+            if continuity == 0.0 {
+                assert_eq!(controller.plan().coefficients, plan_before);
+                assert!(controller.first_guess.is_none());
+            } else {
+                // The first solve starts from the guess as it was.
+                assert_eq!(controller.first_guess.as_ref(), Some(&plan_before));
+            }
         }
     }
 

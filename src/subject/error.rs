@@ -177,10 +177,21 @@ pub(crate) fn check_range(
     if value < lo || value > hi {
         return Err(ctx
             .error(InputErrorKind::OutOfRange, field)
-            .value(value)
+            .value(readable_number(value))
             .allowed(allowed));
     }
     Ok(())
+}
+
+/// `value` as written for a reader: in scientific notation when it is huge or tiny (1e300
+/// is `1e300`, not its 301 digits), else as Rust prints it (shortest round-trip form).
+pub(crate) fn readable_number(value: f64) -> String {
+    let magnitude = value.abs();
+    if magnitude >= 1e9 || (magnitude > 0.0 && magnitude < 1e-6) {
+        format!("{value:e}")
+    } else {
+        value.to_string()
+    }
 }
 
 /// `lo..=hi unit`, rounded to 4 decimals, with at least one decimal so that `1.0..=2.3 m` reads
@@ -235,5 +246,20 @@ impl SourceContext {
     /// Convert a TOML deserialisation error into an [`InputError`] with file, line and field.
     pub fn toml_error(&self, err: &toml::de::Error) -> InputError {
         crate::subject::tomlpath::convert_toml_error(self, err)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::readable_number;
+
+    #[test]
+    fn huge_and_tiny_values_are_printed_in_scientific_notation() {
+        assert_eq!(readable_number(1e300), "1e300");
+        assert_eq!(readable_number(-2.5e12), "-2.5e12");
+        assert_eq!(readable_number(3e-9), "3e-9");
+        assert_eq!(readable_number(78.02), "78.02");
+        assert_eq!(readable_number(-0.5), "-0.5");
+        assert_eq!(readable_number(0.0), "0");
     }
 }
