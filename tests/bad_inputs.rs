@@ -739,8 +739,9 @@ fn simulate_rejects_an_out_folder_under_a_file_before_simulating() {
 
 /// `--out .` or `--out ..` with `--force`, run inside a folder gait wrote, is refused up
 /// front: replacing the working folder (or one holding it) would delete the folder the
-/// program runs in (it used to empty the folder and write nothing). Exit 2, the folder as it
-/// was.
+/// program runs in (it used to empty the folder and write nothing). So is a name ending in
+/// `.` or `..` (before simulating; it used to fail only when writing). Exit 2, the folder as
+/// it was.
 #[test]
 fn force_does_not_replace_the_working_folder() {
     let tmp = scratch("working");
@@ -749,13 +750,27 @@ fn force_does_not_replace_the_working_folder() {
     for marker in ["summary.json", "config.toml", "trajectory.csv"] {
         std::fs::write(run_dir.join(marker), "kept\n").unwrap();
     }
-    for out_arg in [".", "..", "./", "../run"] {
+    for (out_arg, force, needle) in [
+        (".", true, "current folder"),
+        ("..", true, "current folder"),
+        ("./", true, "current folder"),
+        ("../run", true, "current folder"),
+        // Without --force the message does not send the user to --force.
+        (".", false, "current folder"),
+        // A name ending in `..` that is not the working folder.
+        ("new/sub/..", true, "ends in . or .."),
+        ("sub/.", true, "ends in . or .."),
+    ] {
+        let mut args = vec!["simulate", "--out", out_arg, "--no-plots", "-q"];
+        if force {
+            args.push("--force");
+        }
         let out = Command::new(env!("CARGO_BIN_EXE_gait"))
-            .args(["simulate", "--out", out_arg, "--force", "--no-plots", "-q"])
+            .args(&args)
             .current_dir(&run_dir)
             .output()
             .expect("the gait binary runs");
-        let problems = rejected_problems(&out, &["current folder".to_string()]);
+        let problems = rejected_problems(&out, &[needle.to_string()]);
         assert!(
             problems.is_empty(),
             "--out {out_arg}: {}",
@@ -851,7 +866,7 @@ fn subject_show_rejects_conditions_that_fail_to_resolve() {
 
 /// A condition whose `measured_gait` the subject has no record of (a typo, or a condition
 /// not measured, as Subject 4's AFO walking) is compared with the subject's normal gait, and
-/// both `subject show` and `simulate` say so.
+/// `subject show` says so (`simulate` prints a note on stderr; not run here, it simulates).
 #[test]
 fn an_unmeasured_condition_is_said_to_use_the_normal_gait() {
     let tmp = scratch("unmeasured");
@@ -879,6 +894,7 @@ fn an_unmeasured_condition_is_said_to_use_the_normal_gait() {
         text(&show.stdout)
     );
     let four = gait(&["subject", "show", "subject4", "--condition", "afo-right"]);
+    assert_eq!(status(&four), Some(0));
     assert!(text(&four.stdout).contains("not measured for subject4"));
     std::fs::remove_dir_all(&tmp).unwrap();
 }

@@ -51,13 +51,8 @@ pub fn load_inputs(args: &SimulateArgs) -> Result<(Inputs, PathBuf), CliError> {
     // Refused before simulating: an existing folder without `--force`, a file or a folder
     // gait did not write (`--force` or not), the working folder, a place that cannot be
     // written.
-    run::check_output_folder(&out, run::RUN_FOLDER, args.force).map_err(|e| match e {
-        run::RunFolderError::Exists(dir) => CliError::Input(format!(
-            "{}: exists already (use --force to replace it, or --out to choose another folder)",
-            dir.display()
-        )),
-        other => CliError::Input(other.to_string()),
-    })?;
+    run::check_output_folder(&out, run::RUN_FOLDER, args.force)
+        .map_err(super::output_folder_error)?;
     Ok((
         Inputs::new(subject, condition, config, args.strides as usize),
         out,

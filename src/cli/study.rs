@@ -78,13 +78,8 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("studies/{}", kind.name())));
-    run::check_output_folder(&out, run::STUDY_FOLDER, args.force).map_err(|e| match e {
-        run::RunFolderError::Exists(dir) => CliError::Input(format!(
-            "{}: exists already (use --force to replace it, or --out to choose another folder)",
-            dir.display()
-        )),
-        other => CliError::Input(other.to_string()),
-    })?;
+    run::check_output_folder(&out, run::STUDY_FOLDER, args.force)
+        .map_err(super::output_folder_error)?;
     let offsets = match (&args.offsets, kind) {
         (None, _) => study::STRIDE_STUDY_OFFSETS_MPS.to_vec(),
         (Some(_), k) if k != StudyKind::Strides => {

@@ -519,8 +519,10 @@ impl<'a> PeriodController<'a> {
     /// on for this period and the clamped B-spline basis (τ(t_start) = base + c₀), the plan
     /// the plant runs until a first plan is applied has each MPC joint's first coefficient
     /// set to `previous − base(t_start)` (within the coefficient bound |c| ≤ τ_max), so the
-    /// torques run on continuously should the first solve fail; that solve still starts from
-    /// the unchanged guess (`first_guess`).
+    /// torques run on continuously should the first solve fail. The period's first solve
+    /// still starts from the unchanged guess (`first_guess`); after a failed first solve the
+    /// next steps, and their running-plan recovery candidate, start from the running
+    /// (continuous) plan, as any step does.
     pub fn set_previous_torque(&mut self, torque: Option<JointVector>) {
         self.previous_torque = torque;
         let Some(previous) = torque else {
@@ -533,7 +535,9 @@ impl<'a> PeriodController<'a> {
         }
         let n = self.law.plan.functions();
         let start = self.setup.start_time;
-        self.first_guess = Some(self.law.plan.coefficients.clone());
+        if self.first_guess.is_none() {
+            self.first_guess = Some(self.law.plan.coefficients.clone());
+        }
         for (b, &joint) in self.law.roles.mpc.iter().enumerate() {
             let limit = self.setup.torque_limits[joint];
             let base = self.law.base.eval(joint, start).0;
@@ -1457,10 +1461,10 @@ mod tests {
         }
     }
 
-    /// With torque continuity on, the plan a period starts with (what the plant runs until a
-    /// first plan is applied) applies the previous period's torque at the period's start on
-    /// every MPC joint, while the first solve starts from the guess as it was; with it off
-    /// nothing changes. Subject 2's first single support from the first Table 4.1 pose, a previous torque
+    /// With torque continuity on, the plan a period starts with (what the plant runs until
+    /// a first plan is applied) applies the previous period's torque at the period's start
+    /// on every MPC joint, while the first solve starts from the guess as it was; with it
+    /// off nothing changes. Subject 2's first single support from the first Table 4.1 pose, a previous torque
     /// within the limits.
     #[test]
     fn the_starting_plan_runs_on_from_the_previous_torque_under_continuity() {
@@ -1496,8 +1500,15 @@ mod tests {
                 assert_eq!(controller.plan().coefficients, plan_before);
                 assert!(controller.first_guess.is_none());
             } else {
-                // The first solve starts from the guess as it was.
+                // The first solve starts from the guess as it was, also when the previous
+                // torque is set twice.
+                controller.set_previous_torque(Some(previous));
                 assert_eq!(controller.first_guess.as_ref(), Some(&plan_before));
+                let (_, law, _, _) = controller.first_step_parts(&state);
+                assert_eq!(law.plan.coefficients, plan_before);
+                // The first step uses it up: later steps start from the running plan.
+                controller.plan_step(&state, true, false);
+                assert!(controller.first_guess.is_none());
             }
         }
     }

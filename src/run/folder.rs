@@ -519,61 +519,73 @@ pub fn check_replaceable(dir: &Path, kind: FolderKind) -> Result<(), RunFolderEr
     ))
 }
 
-/// `dir` made absolute (against the working folder) with its `.` and `..` components
-/// resolved lexically, so that it has a file name and a parent: `.` names the working folder
-/// itself, not a folder called ".".
-pub fn normalized(dir: &Path) -> Result<PathBuf, RunFolderError> {
-    use std::path::Component;
-    let absolute = std::path::absolute(dir).map_err(io_error(dir))?;
-    let mut out = PathBuf::new();
-    for component in absolute.components() {
-        match component {
-            Component::CurDir => {}
-            Component::ParentDir => {
-                out.pop();
-            }
-            other => out.push(other),
-        }
-    }
-    Ok(out)
-}
-
 /// Checks, before anything is simulated, that the output folder `dir` of `kind` can be
-/// written: it does not exist (or `force` is given and [`check_replaceable`] allows it), it
-/// is neither the working folder nor one holding it, and its nearest existing ancestor is a
-/// folder in which a folder can be created (probed with an empty hidden folder, removed at
-/// once). Returns the [`normalized`] path, which [`write_whole`] then writes.
+/// written, in this order: it is neither the working folder nor one holding it (`--out .`,
+/// `--out ..`; compared with symbolic links resolved), its name does not end in `.` or `..`,
+/// it does not exist (or `force` is given and [`check_replaceable`] allows it), and its
+/// nearest existing ancestor is a folder in which a folder can be created (probed with an
+/// empty hidden folder of a unique name, removed at once).
 pub fn check_output_folder(
     dir: &Path,
     kind: FolderKind,
     force: bool,
-) -> Result<PathBuf, RunFolderError> {
+) -> Result<(), RunFolderError> {
+    if let (Ok(target), Ok(working)) = (std::fs::canonicalize(dir), std::env::current_dir())
+        && working.starts_with(&target)
+    {
+        return Err(RunFolderError::HoldsWorkingFolder(dir.to_path_buf()));
+    }
+    if ends_in_dots(dir) {
+        return Err(RunFolderError::Io {
+            path: dir.to_path_buf(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "ends in . or ..: give the folder by its name",
+            ),
+        });
+    }
     if dir.exists() && !force {
         return Err(RunFolderError::Exists(dir.to_path_buf()));
     }
-    let path = normalized(dir)?;
-    let working = std::env::current_dir()
-        .ok()
-        .and_then(|w| normalized(&w).ok());
-    if path.file_name().is_none() || working.is_some_and(|w| w.starts_with(&path)) {
-        return Err(RunFolderError::HoldsWorkingFolder(dir.to_path_buf()));
-    }
-    check_replaceable(&path, kind)?;
-    let ancestor = path
+    check_replaceable(dir, kind)?;
+    let ancestor = dir
         .ancestors()
         .skip(1)
-        .find(|a| a.exists())
-        .unwrap_or(Path::new("/"));
+        .find(|a| !a.as_os_str().is_empty() && a.exists())
+        .unwrap_or(Path::new("."));
     let refuse = |reason: String| {
         RunFolderError::NotWritable(ancestor.to_path_buf(), kind.0, dir.to_path_buf(), reason)
     };
     if !ancestor.is_dir() {
         return Err(refuse("it is not a folder".into()));
     }
-    let probe = ancestor.join(format!(".gait-probe-{}", std::process::id()));
+    static PROBES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
+    let probe = ancestor.join(format!(
+        ".gait-probe-{}-{}-{nanos}",
+        std::process::id(),
+        PROBES.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+    ));
     std::fs::create_dir(&probe).map_err(|e| refuse(e.to_string()))?;
-    let _ = std::fs::remove_dir(&probe);
-    Ok(path)
+    std::fs::remove_dir(&probe).map_err(io_error(&probe))?;
+    Ok(())
+}
+
+/// Whether the path's last component is `.` or `..` (it names its folder only through
+/// another one, and a sibling staged beside it would land inside the folder it replaces).
+fn ends_in_dots(dir: &Path) -> bool {
+    use std::path::Component;
+    let text = dir.as_os_str().to_string_lossy();
+    let trimmed = text.trim_end_matches('/');
+    trimmed.is_empty()
+        || matches!(
+            Path::new(trimmed).components().next_back(),
+            Some(Component::CurDir | Component::ParentDir)
+        )
+        // `components` drops a trailing `.` after a name (`a/.` reads as `a`).
+        || trimmed.ends_with("/.")
 }
 
 /// Writes the folder `dir` whole: `fill` writes into a hidden sibling
@@ -586,14 +598,9 @@ pub fn write_whole<T, E>(
     io_error: impl Fn(&Path, std::io::Error) -> E,
     fill: impl FnOnce(&Path) -> Result<T, E>,
 ) -> Result<T, E> {
-    let dir = &std::path::absolute(dir).map_err(|e| io_error(dir, e))?;
-    if dir.components().next_back().is_some_and(|c| {
-        matches!(
-            c,
-            std::path::Component::CurDir | std::path::Component::ParentDir
-        )
-    }) {
-        // A name ending in `.` or `..` would stage inside the folder it replaces.
+    if ends_in_dots(dir) {
+        // Staged beside a name ending in `.` or `..`, the copy would land inside the folder
+        // it replaces.
         return Err(io_error(
             dir,
             std::io::Error::new(

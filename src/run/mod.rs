@@ -22,7 +22,7 @@ use serde::Serialize;
 
 pub use folder::{
     FolderKind, RUN_FOLDER, RunFolderError, STUDY_FOLDER, check_output_folder, check_replaceable,
-    default_run_dir, normalized, write_run_folder, write_whole,
+    default_run_dir, write_run_folder, write_whole,
 };
 
 /// What a simulation is asked to do.

@@ -10,7 +10,7 @@ use super::actuation::{
     ActuationOverrides, ContactSpec, ConventionSpec, JointsSpec, validate_overrides,
 };
 use super::error::{InputError, InputErrorKind, SourceContext, check_range};
-use super::names::{Segment, SegmentKind};
+use super::names::{Segment, SegmentKind, Side};
 
 /// A mass added to a segment (an orthosis part, a prosthesis, a load).
 ///
@@ -175,29 +175,36 @@ fn validate(c: &Condition) -> Result<(), InputError> {
             .allowed("lower-case letters, digits and '_'"));
     }
     validate_overrides(ctx, "", &c.overrides)?;
-    let mut orthosis_fractions = 0.0;
-    let mut last_fraction = None;
+    // Each side's orthosis parts share one orthosis mass (an orthosis per leg: a condition
+    // with both legs braced gives each leg's parts fractions of the same mass).
+    let mut fractions: [(f64, Option<String>); 3] = Default::default();
     for segment in Segment::ALL {
         if let Some(spec) = c.segments.get(segment) {
             validate_segment(ctx, &format!("segments.{segment}"), segment, spec)?;
+            let group = match segment.side {
+                Some(Side::Right) => 0,
+                Some(Side::Left) => 1,
+                None => 2,
+            };
             for (i, m) in spec.added_masses.iter().enumerate() {
                 if let Some(f) = m.orthosis_mass_fraction {
-                    orthosis_fractions += f;
-                    last_fraction = Some(format!(
+                    fractions[group].0 += f;
+                    fractions[group].1 = Some(format!(
                         "segments.{segment}.added_masses[{i}].orthosis_mass_fraction"
                     ));
                 }
             }
         }
     }
-    // The orthosis's parts share its one mass.
-    if let Some(field) = last_fraction
-        && orthosis_fractions > 1.0 + 1e-9
-    {
-        return Err(ctx
-            .error(InputErrorKind::Inconsistent, &field)
-            .value(format!("fractions summing to {orthosis_fractions}"))
-            .detail("the added masses' orthosis_mass_fraction values share one orthosis mass: their sum must be at most 1"));
+    for (sum, field) in fractions {
+        if let Some(field) = field
+            && sum > 1.0 + 1e-9
+        {
+            return Err(ctx
+                .error(InputErrorKind::Inconsistent, &field)
+                .value(format!("fractions summing to {}", super::error::readable_number((sum * 1e6).round() / 1e6)))
+                .detail("one side's added masses share one orthosis mass: their orthosis_mass_fraction values must sum to at most 1"));
+        }
     }
     Ok(())
 }
