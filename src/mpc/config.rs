@@ -971,6 +971,21 @@ fn nest(path: &str, value: toml::Value) -> toml::Table {
 mod tests {
     use super::*;
 
+    /// The configuration files shipped in docs/configs/ parse and are the default with only
+    /// the fields they name changed.
+    #[test]
+    fn the_shipped_near_normal_swing_configuration_is_the_default_with_swing_ranges() {
+        let config = MpcConfig::parse(
+            "docs/configs/near_normal_swing.toml",
+            include_str!("../../docs/configs/near_normal_swing.toml"),
+        )
+        .expect("the shipped configuration parses");
+        let mut expected = MpcConfig::default_preset();
+        expected.constraints.swing_knee_flexion_max_deg = 70.0;
+        expected.constraints.swing_ankle_range_deg = [-25.0, 10.0];
+        assert_eq!(config, expected);
+    }
+
     #[test]
     fn presets_round_trip_and_validate() {
         for name in ["default", "faithful"] {
