@@ -870,6 +870,12 @@ fn validate_gait_phases(ctx: &SourceContext, p: &str, g: &MeasuredGait) -> Resul
             }
         }
     }
+    // The cycle as measured, else the shorter of the two sides' cycles.
+    let cycle = cycle.or_else(|| {
+        let left = side_mean(&g.cycle_time_per_side_s, Side::Left)?;
+        let right = side_mean(&g.cycle_time_per_side_s, Side::Right)?;
+        Some(left.min(right))
+    });
     if let (Some(double), Some(cycle)) = (mean(&g.double_support_s), cycle)
         && double >= cycle
     {
