@@ -811,6 +811,14 @@ fn study_rejects_an_out_folder_under_a_file_before_running() {
     std::fs::remove_dir_all(&tmp).unwrap();
 }
 
+/// The text of the shipped condition file `subjects/conditions/NAME.toml`.
+fn condition_text(name: &str) -> String {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("subjects/conditions")
+        .join(format!("{name}.toml"));
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
 /// `gait subject show` validates what `gait simulate` does: a condition whose defect shows
 /// only when the layers are resolved (no layer sets the lock's angle; hard stops inside the
 /// joint's normal range from defaults.toml) exits 2 with the error on stderr, as simulate
@@ -818,16 +826,8 @@ fn study_rejects_an_out_folder_under_a_file_before_running() {
 #[test]
 fn subject_show_rejects_conditions_that_fail_to_resolve() {
     let tmp = scratch("show-resolve");
-    let afo = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/subjects/conditions/afo_right.toml"
-    ))
-    .unwrap();
-    let normal = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/subjects/conditions/normal.toml"
-    ))
-    .unwrap();
+    let afo = condition_text("afo_right");
+    let normal = condition_text("normal");
     assert!(afo.contains("angle_deg = 0.0\n"));
     let cases = [
         (
@@ -870,11 +870,7 @@ fn subject_show_rejects_conditions_that_fail_to_resolve() {
 #[test]
 fn an_unmeasured_condition_is_said_to_use_the_normal_gait() {
     let tmp = scratch("unmeasured");
-    let afo = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/subjects/conditions/afo_right.toml"
-    ))
-    .unwrap();
+    let afo = condition_text("afo_right");
     let path = tmp.join("typo.toml");
     std::fs::write(
         &path,
