@@ -827,13 +827,44 @@ impl MpcConfig {
         }
         let t = &self.targets;
         if let Some(v) = t.step_length_m {
-            check_range(ctx, "targets.step_length_m", v, 0.2, 1.5, "m")?;
+            let (lo, hi) = TARGET_STEP_RANGE_M;
+            check_range(ctx, "targets.step_length_m", v, lo, hi, "m")?;
         }
         if let Some(v) = t.speed_mps {
-            check_range(ctx, "targets.speed_mps", v, 0.3, 3.0, "m/s")?;
+            let (lo, hi) = TARGET_SPEED_RANGE_MPS;
+            check_range(ctx, "targets.speed_mps", v, lo, hi, "m/s")?;
         }
         if let Some(v) = t.upward_velocity_mps {
             check_range(ctx, "targets.upward_velocity_mps", v, -1.0, 1.0, "m/s")?;
+        }
+        // One given: the other follows by the walk ratio and must be in its own range, or the
+        // resolved config.toml (which states both) would be refused when run again.
+        match (t.step_length_m, t.speed_mps) {
+            (Some(step), None) => {
+                let speed = speed_from_step_length(step);
+                if !(TARGET_SPEED_RANGE_MPS.0..=TARGET_SPEED_RANGE_MPS.1).contains(&speed) {
+                    return Err(ctx
+                        .error(InputErrorKind::Inconsistent, "targets.step_length_m")
+                        .value(format!("{step} m"))
+                        .detail(format!(
+                            "alone it gives the walk-ratio speed {speed:.3} m/s, outside {}–{} m/s: give targets.speed_mps too",
+                            TARGET_SPEED_RANGE_MPS.0, TARGET_SPEED_RANGE_MPS.1
+                        )));
+                }
+            }
+            (None, Some(speed)) => {
+                let step = step_length_from_speed(speed);
+                if !(TARGET_STEP_RANGE_M.0..=TARGET_STEP_RANGE_M.1).contains(&step) {
+                    return Err(ctx
+                        .error(InputErrorKind::Inconsistent, "targets.speed_mps")
+                        .value(format!("{speed} m/s"))
+                        .detail(format!(
+                            "alone it gives the walk-ratio step {step:.3} m, outside {}–{} m: give targets.step_length_m too",
+                            TARGET_STEP_RANGE_M.0, TARGET_STEP_RANGE_M.1
+                        )));
+                }
+            }
+            _ => {}
         }
         // Both given: the cadence they imply, 60·v/L steps/min, must be a walking one (chosen
         // wide: slow walking is about 60–80 steps/min and fast about 130–140, running from
@@ -855,6 +886,28 @@ impl MpcConfig {
         Ok(())
     }
 }
+
+/// The walk ratio: step length over cadence, about constant over walking speeds in healthy
+/// adults, 0.0064 m/(steps/min) (Sekiya & Nagasaki 1998, Gait & Posture 7:225–227, normal young
+/// adults; Rota et al. 2011, Int J Rehabil Res 34:265–269).
+pub const WALK_RATIO_M_PER_STEPS_PER_MIN: f64 = 0.0064;
+
+/// Step length (m) at speed v (m/s) by the walk ratio WR: v = L·f/60 and L = WR·f give
+/// L = √(60·WR·v).
+pub fn step_length_from_speed(speed_mps: f64) -> f64 {
+    (60.0 * WALK_RATIO_M_PER_STEPS_PER_MIN * speed_mps).sqrt()
+}
+
+/// Speed (m/s) at step length L (m) by the walk ratio: v = L²/(60·WR).
+pub fn speed_from_step_length(step_length_m: f64) -> f64 {
+    step_length_m * step_length_m / (60.0 * WALK_RATIO_M_PER_STEPS_PER_MIN)
+}
+
+/// The step lengths (m) a `[targets]` step length may have, given or by the walk ratio.
+pub const TARGET_STEP_RANGE_M: (f64, f64) = (0.2, 1.5);
+
+/// The speeds (m/s) a `[targets]` speed may have, given or by the walk ratio.
+pub const TARGET_SPEED_RANGE_MPS: (f64, f64) = (0.3, 3.0);
 
 /// The cadences (steps/min) a `[targets]` step length and speed given together may imply.
 pub const CADENCE_RANGE_STEPS_PER_MIN: (f64, f64) = (40.0, 180.0);

@@ -117,21 +117,10 @@ pub enum TargetSource {
     SpeedFromStep,
 }
 
-/// The walk ratio: step length over cadence, about constant over walking speeds in healthy
-/// adults, 0.0064 m/(steps/min) (Sekiya & Nagasaki 1998, Gait & Posture 7:225–227, normal young
-/// adults; Rota et al. 2011, Int J Rehabil Res 34:265–269).
-pub const WALK_RATIO_M_PER_STEPS_PER_MIN: f64 = 0.0064;
-
-/// Step length (m) at speed v (m/s) by the walk ratio WR: v = L·f/60 and L = WR·f give
-/// L = √(60·WR·v).
-pub fn step_length_from_speed(speed_mps: f64) -> f64 {
-    (60.0 * WALK_RATIO_M_PER_STEPS_PER_MIN * speed_mps).sqrt()
-}
-
-/// Speed (m/s) at step length L (m) by the walk ratio: v = L²/(60·WR).
-pub fn speed_from_step_length(step_length_m: f64) -> f64 {
-    step_length_m * step_length_m / (60.0 * WALK_RATIO_M_PER_STEPS_PER_MIN)
-}
+// The walk-ratio relation lives with the `[targets]` it completes (and validates).
+pub use crate::mpc::config::{
+    WALK_RATIO_M_PER_STEPS_PER_MIN, speed_from_step_length, step_length_from_speed,
+};
 
 /// Resolves the inputs: the model, the plant, the targets (configuration first, then the
 /// subject's measured gait for the condition), the initial state.
