@@ -42,18 +42,6 @@ impl From<InputError> for CliError {
     }
 }
 
-/// A refused `--out` ([`gaitmpc::run::check_output_folder`]) as bad input, an existing folder with the
-/// two ways out.
-pub fn output_folder_error(e: gaitmpc::run::RunFolderError) -> CliError {
-    match e {
-        gaitmpc::run::RunFolderError::Exists(dir) => CliError::Input(format!(
-            "{}: exists already (use --force to replace it, or --out to choose another folder)",
-            dir.display()
-        )),
-        other => CliError::Input(other.to_string()),
-    }
-}
-
 /// `gait subject show FILE`.
 pub fn subject_show(file: &str, condition: &str) -> Result<ExitCode, CliError> {
     let subject = gaitmpc::subject::load_subject(file)?;

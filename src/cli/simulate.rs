@@ -52,7 +52,7 @@ pub fn load_inputs(args: &SimulateArgs) -> Result<(Inputs, PathBuf), CliError> {
     // gait did not write (`--force` or not), the working folder, a place that cannot be
     // written.
     run::check_output_folder(&out, run::RUN_FOLDER, args.force)
-        .map_err(super::output_folder_error)?;
+        .map_err(|e| CliError::Input(e.to_string()))?;
     Ok((
         Inputs::new(subject, condition, config, args.strides as usize),
         out,

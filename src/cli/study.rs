@@ -79,7 +79,7 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("studies/{}", kind.name())));
     run::check_output_folder(&out, run::STUDY_FOLDER, args.force)
-        .map_err(super::output_folder_error)?;
+        .map_err(|e| CliError::Input(e.to_string()))?;
     let offsets = match (&args.offsets, kind) {
         (None, _) => study::STRIDE_STUDY_OFFSETS_MPS.to_vec(),
         (Some(_), k) if k != StudyKind::Strides => {

@@ -837,34 +837,21 @@ impl MpcConfig {
         if let Some(v) = t.upward_velocity_mps {
             check_range(ctx, "targets.upward_velocity_mps", v, -1.0, 1.0, "m/s")?;
         }
-        // One given: the other follows by the walk ratio and must be in its own range, or the
-        // resolved config.toml (which states both) would be refused when run again.
-        match (t.step_length_m, t.speed_mps) {
-            (Some(step), None) => {
-                let speed = speed_from_step_length(step);
-                if !(TARGET_SPEED_RANGE_MPS.0..=TARGET_SPEED_RANGE_MPS.1).contains(&speed) {
-                    return Err(ctx
-                        .error(InputErrorKind::Inconsistent, "targets.step_length_m")
-                        .value(format!("{step} m"))
-                        .detail(format!(
-                            "alone it gives the walk-ratio speed {speed:.3} m/s, outside {}–{} m/s: give targets.speed_mps too",
-                            TARGET_SPEED_RANGE_MPS.0, TARGET_SPEED_RANGE_MPS.1
-                        )));
-                }
+        // A step length given alone: the speed follows by the walk ratio and must be in its
+        // own range, or the resolved config.toml (which states both) would be refused when
+        // run again. (A speed alone always gives a step in range: test
+        // `every_target_speed_gives_a_walk_ratio_step_in_range`.)
+        if let (Some(step), None) = (t.step_length_m, t.speed_mps) {
+            let speed = speed_from_step_length(step);
+            let (lo, hi) = TARGET_SPEED_RANGE_MPS;
+            if !(lo..=hi).contains(&speed) {
+                return Err(ctx
+                    .error(InputErrorKind::Inconsistent, "targets.step_length_m")
+                    .value(format!("{step} m"))
+                    .detail(format!(
+                        "alone it gives the walk-ratio speed {speed:.3} m/s, outside {lo}–{hi} m/s: give targets.speed_mps too"
+                    )));
             }
-            (None, Some(speed)) => {
-                let step = step_length_from_speed(speed);
-                if !(TARGET_STEP_RANGE_M.0..=TARGET_STEP_RANGE_M.1).contains(&step) {
-                    return Err(ctx
-                        .error(InputErrorKind::Inconsistent, "targets.speed_mps")
-                        .value(format!("{speed} m/s"))
-                        .detail(format!(
-                            "alone it gives the walk-ratio step {step:.3} m, outside {}–{} m: give targets.step_length_m too",
-                            TARGET_STEP_RANGE_M.0, TARGET_STEP_RANGE_M.1
-                        )));
-                }
-            }
-            _ => {}
         }
         // Both given: the cadence they imply, 60·v/L steps/min, must be a walking one (chosen
         // wide: slow walking is about 60–80 steps/min and fast about 130–140, running from
@@ -1037,6 +1024,19 @@ mod tests {
         expected.constraints.swing_knee_flexion_max_deg = 70.0;
         expected.constraints.swing_ankle_range_deg = [-25.0, 10.0];
         assert_eq!(config, expected);
+    }
+
+    /// A speed given alone in `[targets]` always has its walk-ratio step within the step
+    /// range (the step follows √(60·WR·v), increasing in v), so validation checks only the
+    /// step-alone case.
+    #[test]
+    fn every_target_speed_gives_a_walk_ratio_step_in_range() {
+        let (lo, hi) = TARGET_SPEED_RANGE_MPS;
+        let steps = (step_length_from_speed(lo), step_length_from_speed(hi));
+        assert!(
+            steps.0 >= TARGET_STEP_RANGE_M.0 && steps.1 <= TARGET_STEP_RANGE_M.1,
+            "{steps:?}"
+        );
     }
 
     #[test]

@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum RunFolderError {
     /// The folder exists and `force` was not given.
-    #[error("{0} exists already (use --force to replace it)")]
+    #[error("{0}: exists already (use --force to replace it, or --out to choose another folder)")]
     Exists(PathBuf),
     /// The folder exists, is not empty and was not written by gait: `--force` does not
     /// replace it.
@@ -535,13 +535,10 @@ pub fn check_output_folder(
     {
         return Err(RunFolderError::HoldsWorkingFolder(dir.to_path_buf()));
     }
-    if ends_in_dots(dir) {
+    if let Some(source) = dots_refusal(dir) {
         return Err(RunFolderError::Io {
             path: dir.to_path_buf(),
-            source: std::io::Error::new(
-                std::io::ErrorKind::InvalidInput,
-                "ends in . or ..: give the folder by its name",
-            ),
+            source,
         });
     }
     if dir.exists() && !force {
@@ -573,8 +570,19 @@ pub fn check_output_folder(
     Ok(())
 }
 
-/// Whether the path's last component is `.` or `..` (it names its folder only through
-/// another one, and a sibling staged beside it would land inside the folder it replaces).
+/// The refusal of a path whose last component is `.` or `..`: it names its folder only
+/// through another one, and a sibling staged beside it would land inside the folder it
+/// replaces.
+fn dots_refusal(dir: &Path) -> Option<std::io::Error> {
+    ends_in_dots(dir).then(|| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "ends in . or ..: give the folder by its name",
+        )
+    })
+}
+
+/// Whether the path's last component is `.` or `..`.
 fn ends_in_dots(dir: &Path) -> bool {
     use std::path::Component;
     let text = dir.as_os_str().to_string_lossy();
@@ -598,16 +606,8 @@ pub fn write_whole<T, E>(
     io_error: impl Fn(&Path, std::io::Error) -> E,
     fill: impl FnOnce(&Path) -> Result<T, E>,
 ) -> Result<T, E> {
-    if ends_in_dots(dir) {
-        // Staged beside a name ending in `.` or `..`, the copy would land inside the folder
-        // it replaces.
-        return Err(io_error(
-            dir,
-            std::io::Error::new(
-                std::io::ErrorKind::InvalidInput,
-                "ends in . or ..: give the folder by its name",
-            ),
-        ));
+    if let Some(refusal) = dots_refusal(dir) {
+        return Err(io_error(dir, refusal));
     }
     let parent = dir
         .parent()

@@ -731,6 +731,17 @@ fn check_proportion(
     Ok(())
 }
 
+/// The field a statistic's mean is read from: `FIELD.mean` when the file writes it as a
+/// table (`{ mean = …, sd = … }`), else `FIELD` (a bare number).
+fn mean_field(ctx: &SourceContext, field: &str) -> String {
+    let in_table = super::tomlpath::line_of_path(&ctx.text, &format!("{field}.mean")).is_some();
+    if in_table {
+        format!("{field}.mean")
+    } else {
+        field.to_string()
+    }
+}
+
 fn validate_stat(
     ctx: &SourceContext,
     field: &str,
@@ -740,13 +751,7 @@ fn validate_stat(
     unit: &str,
 ) -> Result<(), InputError> {
     if let Some(Avail::Value(s)) = v {
-        let in_table = super::tomlpath::line_of_path(&ctx.text, &format!("{field}.mean")).is_some();
-        let mean_field = if in_table {
-            format!("{field}.mean")
-        } else {
-            field.to_string()
-        };
-        check_range(ctx, &mean_field, s.mean, lo, hi, unit)?;
+        check_range(ctx, &mean_field(ctx, field), s.mean, lo, hi, unit)?;
         if let Some(sd) = s.sd {
             check_range(ctx, &format!("{field}.sd"), sd, 0.0, hi, unit)?;
         }
@@ -839,10 +844,7 @@ fn validate_gait(ctx: &SourceContext, p: &str, g: &MeasuredGait) -> Result<(), I
 fn validate_gait_phases(ctx: &SourceContext, p: &str, g: &MeasuredGait) -> Result<(), InputError> {
     let cycle = mean(&g.cycle_time_s);
     for side in [Side::Left, Side::Right] {
-        let side_name = match side {
-            Side::Left => "left",
-            Side::Right => "right",
-        };
+        let side_name = side.name();
         let Some(side_cycle) = side_mean(&g.cycle_time_per_side_s, side).or(cycle) else {
             continue;
         };
@@ -853,14 +855,7 @@ fn validate_gait_phases(ctx: &SourceContext, p: &str, g: &MeasuredGait) -> Resul
             if let Some(time) = side_mean(part, side)
                 && time >= side_cycle
             {
-                let field = format!("{p}.{name}.{side_name}");
-                let in_table =
-                    super::tomlpath::line_of_path(&ctx.text, &format!("{field}.mean")).is_some();
-                let field = if in_table {
-                    format!("{field}.mean")
-                } else {
-                    field
-                };
+                let field = mean_field(ctx, &format!("{p}.{name}.{side_name}"));
                 return Err(ctx
                     .error(InputErrorKind::Inconsistent, &field)
                     .value(time)
