@@ -660,7 +660,20 @@ impl MpcConfig {
         if text.trim().is_empty() {
             return Err(InputError::new(file, InputErrorKind::Empty));
         }
-        let user: toml::Table = toml::from_str(text).map_err(|e| ctx.toml_error(&e))?;
+        let user: toml::Table = toml::from_str(text).map_err(|e| {
+            let error = ctx.toml_error(&e);
+            // An integer too long for TOML: name the field's own range when it has one.
+            match &error.field {
+                Some(field)
+                    if error.kind == InputErrorKind::OutOfRange
+                        && WHOLE_NUMBER_RANGES.iter().any(|(f, _, _)| **f == **field) =>
+                {
+                    let allowed = whole_number_allowed(field);
+                    error.allowed(allowed)
+                }
+                _ => error,
+            }
+        })?;
         let preset_name = match user.get("configuration") {
             None => "default".to_string(),
             Some(toml::Value::String(s)) => s.clone(),
@@ -685,7 +698,7 @@ impl MpcConfig {
                 targets.entry(key).or_insert(toml::Value::Float(0.0));
             }
         }
-        check_schema(&ctx, &user, &merged, "")?;
+        check_schema(&ctx, &user, &merged)?;
         if let Some(toml::Value::Table(targets)) = merged.get_mut("targets") {
             targets.remove("step_length_m");
             targets.remove("speed_mps");
@@ -732,19 +745,33 @@ impl MpcConfig {
     fn validate(&self, ctx: &SourceContext) -> Result<(), InputError> {
         let (m, p, c) = (&self.mpc, &self.pd, &self.constraints);
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
+        // The whole numbers first, in WHOLE_NUMBER_RANGES' order.
+        let whole_numbers = [
+            m.basis_functions,
+            m.first_step_iterations,
+            m.step_iterations,
+            m.recovery_iterations,
+            m.recovery_solves,
+            c.path_node_stride,
+            c.limit_node_stride,
+        ];
+        for ((field, lowest, highest), value) in WHOLE_NUMBER_RANGES.into_iter().zip(whole_numbers)
+        {
+            if !(lowest..=highest).contains(&value) {
+                return Err(ctx
+                    .error(InputErrorKind::OutOfRange, field)
+                    .value(value)
+                    .allowed(whole_number_allowed(field)));
+            }
+        }
         // (field, value, lowest, highest, unit), checked in this order.
         #[rustfmt::skip]
-        let ranges: [(&str, f64, f64, f64, &str); 58] = [
+        let ranges: [(&str, f64, f64, f64, &str); 51] = [
             ("mpc.internal_step_s", m.internal_step_s, 1e-4, 0.05, "s"),
             ("mpc.control_window_s", m.control_window_s, m.internal_step_s, 0.2, "s"),
-            ("mpc.basis_functions", m.basis_functions as f64, 4.0, 40.0, ""),
             ("mpc.laguerre_scaling", m.laguerre_scaling, 0.0, 0.999, ""),
             ("mpc.max_duration_factor", m.max_duration_factor, 1.0, 5.0, ""),
             ("mpc.min_horizon_s", m.min_horizon_s, m.internal_step_s, 0.5, "s"),
-            ("mpc.first_step_iterations", m.first_step_iterations as f64, 1.0, 1000.0, ""),
-            ("mpc.step_iterations", m.step_iterations as f64, 1.0, 1000.0, ""),
-            ("mpc.recovery_iterations", m.recovery_iterations as f64, 0.0, 1000.0, ""),
-            ("mpc.recovery_solves", m.recovery_solves as f64, 0.0, 100.0, ""),
             ("mpc.initial_coefficient_nm", m.initial_coefficient_nm, -1e4, 1e4, "N·m"),
             ("mpc.step_wall_time_s", m.step_wall_time_s, 1e-3, 600.0, "s"),
             // Below the 1e-3 floor of a continuing step's initial radius (mpc/mod.rs), which
@@ -787,9 +814,7 @@ impl MpcConfig {
             ("constraints.late_stance_force_fraction", c.late_stance_force_fraction, 0.0, 1.0, ""),
             ("constraints.late_stance_window_s", c.late_stance_window_s, 0.0, 0.3, "s"),
             ("constraints.friction_coefficient", c.friction_coefficient, 0.05, 3.0, ""),
-            ("constraints.path_node_stride", c.path_node_stride as f64, 1.0, 50.0, ""),
             ("constraints.heel_strike_speed_mps", c.heel_strike_speed_mps, 0.0, 5.0, "m/s"),
-            ("constraints.limit_node_stride", c.limit_node_stride as f64, 1.0, 100.0, ""),
             ("constraints.ground_tolerance_m", c.ground_tolerance_m, 0.0, 0.02, "m"),
             ("constraints.min_step_fraction", c.min_step_fraction, 0.0, 1.0, ""),
             ("constraints.swing_knee_flexion_max_deg", c.swing_knee_flexion_max_deg, 0.0, 140.0, "deg"),
@@ -912,13 +937,33 @@ fn merge(base: &mut toml::Table, top: toml::Table) {
 }
 
 /// Every key of `user` must exist in `schema` (the preset's table) with a compatible type
-/// (an integer may stand for a float); errors name the dotted field and its line.
+/// (an integer may stand for a float). Of several bad keys the one written first in the file is
+/// reported (the tables themselves are sorted by name); errors name the dotted field and its
+/// line.
 fn check_schema(
     ctx: &SourceContext,
     user: &toml::Table,
     schema: &toml::Table,
-    prefix: &str,
 ) -> Result<(), InputError> {
+    let mut problems = Vec::new();
+    schema_problems(ctx, user, schema, "", &mut problems);
+    match problems
+        .into_iter()
+        .min_by_key(|e| e.line.unwrap_or(usize::MAX))
+    {
+        Some(first) => Err(first),
+        None => Ok(()),
+    }
+}
+
+/// Every key of `user` that `schema` does not know, or whose type it does not accept.
+fn schema_problems(
+    ctx: &SourceContext,
+    user: &toml::Table,
+    schema: &toml::Table,
+    prefix: &str,
+    problems: &mut Vec<InputError>,
+) {
     for (key, value) in user {
         let path = if prefix.is_empty() {
             key.clone()
@@ -927,23 +972,26 @@ fn check_schema(
         };
         let Some(expected) = schema.get(key) else {
             let known: Vec<&str> = schema.keys().map(String::as_str).collect();
-            return Err(ctx
-                .error(InputErrorKind::UnknownField, &path)
-                .allowed(format!("one of {}", known.join(", "))));
+            problems.push(
+                ctx.error(InputErrorKind::UnknownField, &path)
+                    .allowed(format!("one of {}", known.join(", "))),
+            );
+            continue;
         };
         use toml::Value as V;
         let compatible = match (expected, value) {
             (V::Table(inner), V::Table(user_inner)) => {
-                check_schema(ctx, user_inner, inner, &path)?;
+                schema_problems(ctx, user_inner, inner, &path, problems);
                 true
             }
             (V::Float(_), V::Float(_) | V::Integer(_)) => true,
             (V::Integer(_), V::Integer(n)) => {
                 if *n < 0 {
-                    return Err(ctx
-                        .error(InputErrorKind::OutOfRange, &path)
-                        .value(n)
-                        .allowed("a whole number (a non-negative integer)"));
+                    problems.push(
+                        ctx.error(InputErrorKind::OutOfRange, &path)
+                            .value(n)
+                            .allowed(whole_number_allowed(&path)),
+                    );
                 }
                 true
             }
@@ -959,21 +1007,44 @@ fn check_schema(
         };
         if !compatible {
             let wanted = match expected {
-                V::Table(_) => "a table",
-                V::Float(_) => "a number",
-                V::Integer(_) => "a whole number (a non-negative integer)",
-                V::String(_) => "a string",
-                V::Boolean(_) => "true or false",
-                V::Array(preset) if preset.len() == 2 => "an array of two numbers",
-                _ => "a value of the preset's type",
+                V::Table(_) => "a table".to_string(),
+                V::Float(_) => "a number".to_string(),
+                V::Integer(_) => format!("a whole number, {}", whole_number_allowed(&path)),
+                V::String(_) => "a string".to_string(),
+                V::Boolean(_) => "true or false".to_string(),
+                V::Array(preset) if preset.len() == 2 => "an array of two numbers".to_string(),
+                _ => "a value of the preset's type".to_string(),
             };
-            return Err(ctx
-                .error(InputErrorKind::WrongType, &path)
-                .value(value)
-                .allowed(wanted));
+            problems.push(
+                ctx.error(InputErrorKind::WrongType, &path)
+                    .value(value)
+                    .allowed(wanted),
+            );
         }
     }
-    Ok(())
+}
+
+/// The configuration's whole-number fields and their allowed ranges, checked by
+/// [`MpcConfig::validate`] and named when a value is negative or too large for TOML.
+const WHOLE_NUMBER_RANGES: [(&str, usize, usize); 7] = [
+    ("mpc.basis_functions", 4, 40),
+    ("mpc.first_step_iterations", 1, 1000),
+    ("mpc.step_iterations", 1, 1000),
+    ("mpc.recovery_iterations", 0, 1000),
+    ("mpc.recovery_solves", 0, 100),
+    ("constraints.path_node_stride", 1, 50),
+    ("constraints.limit_node_stride", 1, 100),
+];
+
+/// `lo..=hi` for a whole-number field of [`WHOLE_NUMBER_RANGES`] (else "non-negative").
+fn whole_number_allowed(path: &str) -> String {
+    match WHOLE_NUMBER_RANGES
+        .iter()
+        .find(|(field, _, _)| *field == path)
+    {
+        Some((_, lo, hi)) => format!("{lo}..={hi}"),
+        None => "non-negative".to_string(),
+    }
 }
 
 /// The leaves of a table as (dotted path, value).

@@ -169,6 +169,34 @@ fn find_in_value(value: &Spanned<DeValue<'_>>, offset: usize, by_value: bool) ->
     }
 }
 
+/// Of the keys of the table at `table_path` (`""` for the root) that are not in `known`, the
+/// one written first in `text`, with its byte offset.
+fn first_unknown_key(text: &str, table_path: &str, known: &[&str]) -> Option<(String, usize)> {
+    let root = DeTable::parse(text).ok()?;
+    let mut table: &DeTable<'_> = root.get_ref();
+    let mut value: Option<&Spanned<DeValue<'_>>> = None;
+    for step in parse_path(table_path) {
+        let next = match (step, value) {
+            (Step::Key(key), None) => table.iter().find(|(k, _)| k.get_ref().as_ref() == key)?.1,
+            (Step::Key(key), Some(v)) => {
+                let t = v.get_ref().as_table()?;
+                t.iter().find(|(k, _)| k.get_ref().as_ref() == key)?.1
+            }
+            (Step::Index(i), Some(v)) => v.get_ref().as_array()?.get(i)?,
+            (Step::Index(_), None) => return None,
+        };
+        value = Some(next);
+    }
+    if let Some(v) = value {
+        table = v.get_ref().as_table()?;
+    }
+    table
+        .iter()
+        .filter(|(k, _)| !known.contains(&k.get_ref().as_ref()))
+        .map(|(k, _)| (k.get_ref().to_string(), k.span().start))
+        .min_by_key(|(_, offset)| *offset)
+}
+
 /// The first back-quoted name in a serde message, e.g. `foo` in "unknown field `foo`, ...".
 fn quoted_name(message: &str) -> Option<&str> {
     let start = message.find('`')? + 1;
@@ -208,9 +236,27 @@ pub(crate) fn convert_toml_error(ctx: &SourceContext, err: &toml::de::Error) -> 
         let expected = message
             .split_once("expected")
             .map(|(_, rest)| rest.trim().trim_start_matches("one of").trim().to_string());
+        let mut field = join(&path, name);
+        let mut line = line;
+        // The parser meets a table's keys in name order: report the unknown one written first.
+        if let Some(known) = &expected {
+            let known: Vec<&str> = known
+                .split(',')
+                .map(|k| k.trim().trim_matches('`'))
+                .collect();
+            let table = field.strip_suffix(name).unwrap_or("").trim_end_matches('.');
+            if let Some((first, offset)) = first_unknown_key(&ctx.text, table, &known) {
+                field = if table.is_empty() {
+                    first
+                } else {
+                    format!("{table}.{first}")
+                };
+                line = Some(line_of_offset(&ctx.text, offset));
+            }
+        }
         let mut e = InputError::new(&ctx.file, InputErrorKind::UnknownField)
             .line(line)
-            .field(join(&path, name));
+            .field(field);
         if let Some(exp) = expected {
             e = e.allowed(exp);
         }
@@ -235,6 +281,19 @@ pub(crate) fn convert_toml_error(ctx: &SourceContext, err: &toml::de::Error) -> 
         }
         if let Some(exp) = expected {
             e = e.allowed(exp);
+        }
+        return e;
+    }
+    if message.starts_with("invalid type: integer") && message.contains("as i128") {
+        // TOML integers are 64-bit: the parser reads a longer one and cannot store it.
+        let mut e = InputError::new(&ctx.file, InputErrorKind::OutOfRange)
+            .line(line)
+            .allowed(format!("of TOML integers {}..={}", i64::MIN, i64::MAX));
+        if let Some(p) = path {
+            e = e.field(p);
+        }
+        if let Some(digits) = quoted_name(&message) {
+            e = e.value(digits);
         }
         return e;
     }
@@ -284,6 +343,21 @@ mod tests {
             Some(7)
         );
         assert_eq!(line_of_path(DOC, "anthropometry.nope"), None);
+    }
+
+    #[test]
+    fn the_first_unknown_key_is_the_one_written_first() {
+        let text = "zeta = 1\nid = \"x\"\nalpha = 2\n[[segments.foot_r.added_masses]]\nmass_kg = 1\nwhere = 2\nat = 3\n";
+        let (name, offset) = first_unknown_key(text, "", &["id", "segments"]).unwrap();
+        assert_eq!((name.as_str(), line_of_offset(text, offset)), ("zeta", 1));
+        let nested = "segments.foot_r.added_masses[0]";
+        let (name, offset) = first_unknown_key(text, nested, &["mass_kg"]).unwrap();
+        assert_eq!((name.as_str(), line_of_offset(text, offset)), ("where", 6));
+        assert_eq!(
+            first_unknown_key(text, nested, &["mass_kg", "where", "at"]),
+            None
+        );
+        assert_eq!(first_unknown_key(text, "segments.nope", &[]), None);
     }
 
     #[test]
