@@ -65,6 +65,8 @@ enum ModelCommand {
 }
 
 fn main() -> ExitCode {
+    #[cfg(unix)]
+    quit_quietly_on_a_closed_pipe();
     let args = Args::parse();
     let result = match args.command {
         Command::Simulate(a) => cli::simulate::run(&a),
@@ -84,5 +86,17 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::from(e.exit_status())
         }
+    }
+}
+
+/// `gait … | head` ends quietly when `head` closes the pipe, as other Unix tools do, instead of
+/// panicking in `println!`: SIGPIPE gets back its default action, which Rust's runtime sets to
+/// "ignore".
+#[cfg(unix)]
+fn quit_quietly_on_a_closed_pipe() {
+    // SAFETY: called first in `main`, before any other thread exists; SIG_DFL is a valid
+    // disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }

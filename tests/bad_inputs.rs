@@ -527,6 +527,42 @@ fn study_rejects_bad_offsets_with_status_2() {
 }
 
 #[test]
+fn study_jobs_outside_their_range_are_rejected() {
+    let tmp = scratch("jobs");
+    let out_dir = tmp.join("study");
+    let o = out_dir.to_string_lossy().into_owned();
+    for jobs in ["0", "257", "1000000"] {
+        let args = ["study", "actuation", "--jobs", jobs, "--out", &o];
+        assert_rejected_writing_nothing(&args, &["--jobs", jobs, "1..=256"], &out_dir);
+    }
+    std::fs::remove_dir_all(&tmp).unwrap();
+}
+
+/// `gait … | head`: a closed standard output ends the program without a panic.
+#[test]
+#[cfg(unix)]
+fn a_closed_stdout_ends_the_program_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gait"))
+        .args(["model", "eval", "--q", "0,0.95,0,0.1,-0.2,0.05,-0.1,-0.3,0"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Close the reading end before the program writes anything.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    // Ended by SIGPIPE (13), as `cat` or `grep` would be, or with success.
+    assert!(
+        out.status.signal() == Some(13) || out.status.success(),
+        "{:?}",
+        out.status
+    );
+}
+
+#[test]
 fn simulate_refuses_an_out_path_that_is_a_file() {
     let tmp = scratch("file");
     let out_file = tmp.join("run");

@@ -101,8 +101,12 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, CliError> {
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
     let outcome = run::execute(&prepared, &mut |done, _total| bar.set_position(done as u64));
     bar.finish_and_clear();
-    run::write_run_folder(&out, &prepared, &outcome, args.force)
-        .map_err(|e| CliError::Input(e.to_string()))?;
+    // Simulated: a folder that cannot be written now is not bad input (exit status 1).
+    run::write_run_folder(&out, &prepared, &outcome, args.force).map_err(|e| {
+        CliError::Internal(format!(
+            "simulated, but the run folder was not written: {e}"
+        ))
+    })?;
     if !args.no_plots {
         // The run folder is written: a report that cannot be drawn is our failure, not the
         // input's.

@@ -32,8 +32,8 @@ pub struct StudyArgs {
     /// Output folder (default: studies/KIND).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Parallel jobs (default: the number of cores). The tables do not depend on it.
-    #[arg(long)]
+    /// Parallel jobs, 1 to 256 (default: the number of cores). The tables do not depend on it.
+    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=256))]
     pub jobs: Option<usize>,
     /// MPC configuration the study starts from (default: the `default` preset).
     #[arg(long)]
@@ -64,11 +64,6 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
         Some(path) => MpcConfig::load(&path.to_string_lossy())?,
         None => MpcConfig::default_preset(),
     };
-    if args.jobs == Some(0) {
-        return Err(CliError::Input(
-            "--jobs 0: at least one job is needed".into(),
-        ));
-    }
     let jobs = args.jobs.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())
@@ -129,8 +124,13 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
         StudyKind::Ic => Some(study::ic_region()?),
         _ => None,
     };
-    let summary = study::write(&out, kind, &outcomes, region.as_deref())
-        .map_err(|e| CliError::Input(format!("{}: {e}", out.display())))?;
+    // The cases ran: a folder that cannot be written now is not bad input (exit status 1).
+    let summary = study::write(&out, kind, &outcomes, region.as_deref()).map_err(|e| {
+        CliError::Internal(format!(
+            "the study ran, but its folder {} could not be written: {e}",
+            out.display()
+        ))
+    })?;
     print!("{summary}");
     println!("tables: {}", out.join("study.csv").display());
     Ok(ExitCode::SUCCESS)
