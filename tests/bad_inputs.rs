@@ -538,6 +538,51 @@ fn study_jobs_outside_their_range_are_rejected() {
     std::fs::remove_dir_all(&tmp).unwrap();
 }
 
+/// A simulation that fails (here: one SQP iteration per step, no recovery, so the first single
+/// support never reaches its heel strike) exits 3 and still writes every file DESIGN.md lists;
+/// `joint_angles.csv` holds its header alone, as no cycle completed.
+#[test]
+fn a_failed_simulation_writes_its_whole_run_folder() {
+    let tmp = scratch("failed");
+    let config = tmp.join("starved.toml");
+    std::fs::write(
+        &config,
+        "configuration = \"default\"\n[mpc]\nfirst_step_iterations = 1\nstep_iterations = 1\n\
+         recovery_solves = 0\nmax_duration_factor = 1.0\n",
+    )
+    .unwrap();
+    let run = tmp.join("run");
+    let out = gait(&[
+        "simulate",
+        "-q",
+        "--config",
+        &config.to_string_lossy(),
+        "--out",
+        &run.to_string_lossy(),
+    ]);
+    assert_eq!(out.status.code(), Some(3), "{out:?}");
+    for file in [
+        "summary.json",
+        "trajectory.csv",
+        "joint_angles.csv",
+        "events.csv",
+        "config.toml",
+        "motion.mot",
+        "report.html",
+        "plots/stick_figures.png",
+    ] {
+        assert!(run.join(file).is_file(), "{file} missing");
+    }
+    let angles = std::fs::read_to_string(run.join("joint_angles.csv")).unwrap();
+    assert_eq!(
+        angles,
+        "percent_gc,hip_flexion_r,knee_flexion_r,ankle_dorsiflexion_r,hip_flexion_l,knee_flexion_l,ankle_dorsiflexion_l\n"
+    );
+    let summary = std::fs::read_to_string(run.join("summary.json")).unwrap();
+    assert!(summary.contains("\"status\": \"incomplete\""), "{summary}");
+    std::fs::remove_dir_all(&tmp).unwrap();
+}
+
 /// `gait … | head`: a closed standard output ends the program without a panic.
 #[test]
 #[cfg(unix)]

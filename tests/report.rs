@@ -387,7 +387,12 @@ fn failed_run_gets_a_report_without_cycle_plots() {
     let params = reference_model().params;
     let dir = out_dir("failed");
     write_folder(&dir, &params);
-    std::fs::remove_file(dir.join("joint_angles.csv")).unwrap();
+    // What a failed run writes: the header alone.
+    std::fs::write(
+        dir.join("joint_angles.csv"),
+        "percent_gc,hip_flexion_r,knee_flexion_r,ankle_dorsiflexion_r,hip_flexion_l,knee_flexion_l,ankle_dorsiflexion_l\n",
+    )
+    .unwrap();
     // A stale %GC plot of an earlier report must go.
     std::fs::write(dir.join("plots/joint_angles.png"), "stale").unwrap();
     let mut summary = summary_ok();
@@ -425,7 +430,7 @@ fn failed_run_gets_a_report_without_cycle_plots() {
         html.contains("(hip &lt; 0.5 m) &amp; gave up"),
         "escaped failure"
     );
-    assert!(html.contains("joint_angles.csv is absent"));
+    assert!(html.contains("joint_angles.csv is absent or has no rows"));
     assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 4);
     assert!(dir.join("motion.mot").is_file());
 }

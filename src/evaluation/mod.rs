@@ -148,6 +148,17 @@ pub fn stride_metrics(plant: &crate::plant::Plant, result: &CycleResult) -> Vec<
     out
 }
 
+/// The curve columns of `joint_angles.csv` (after `percent_gc`): right hip, knee, ankle, then
+/// left (DESIGN.md).
+pub const JOINT_ANGLE_COLUMNS: [&str; 6] = [
+    "hip_flexion_r",
+    "knee_flexion_r",
+    "ankle_dorsiflexion_r",
+    "hip_flexion_l",
+    "knee_flexion_l",
+    "ankle_dorsiflexion_l",
+];
+
 /// Clinical joint angles (degrees) of both legs over one gait cycle each, 0..100 % GC in 1 %
 /// steps, each side from its own heel strike.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -179,15 +190,16 @@ impl JointAngleCycles {
         }
     }
 
-    /// The `joint_angles.csv` column order: right hip, knee, ankle, then left.
+    /// The `joint_angles.csv` curves in [`JOINT_ANGLE_COLUMNS`]' order.
     pub fn columns(&self) -> [(&'static str, &[f64]); 6] {
+        let c = JOINT_ANGLE_COLUMNS;
         [
-            ("hip_flexion_r", &self.right[0]),
-            ("knee_flexion_r", &self.right[1]),
-            ("ankle_dorsiflexion_r", &self.right[2]),
-            ("hip_flexion_l", &self.left[0]),
-            ("knee_flexion_l", &self.left[1]),
-            ("ankle_dorsiflexion_l", &self.left[2]),
+            (c[0], &self.right[0]),
+            (c[1], &self.right[1]),
+            (c[2], &self.right[2]),
+            (c[3], &self.left[0]),
+            (c[4], &self.left[1]),
+            (c[5], &self.left[2]),
         ]
     }
 }

@@ -507,17 +507,9 @@ pub(crate) fn parse_events(path: &Path, text: &str) -> Result<Vec<Event>, Report
 
 /// Parses `joint_angles.csv` into curves (the toe-off percentages are left NaN for the caller).
 pub(crate) fn parse_joint_angles(path: &Path, text: &str) -> Result<JointAngleCycles, ReportError> {
-    const CURVES: [&str; 6] = [
-        "hip_flexion_r",
-        "knee_flexion_r",
-        "ankle_dorsiflexion_r",
-        "hip_flexion_l",
-        "knee_flexion_l",
-        "ankle_dorsiflexion_l",
-    ];
     let csv = Csv::read(path, text)?;
     let pct_col = csv.column("percent_gc")?;
-    let cols: Vec<usize> = CURVES
+    let cols: Vec<usize> = crate::evaluation::JOINT_ANGLE_COLUMNS
         .iter()
         .map(|c| csv.column(c))
         .collect::<Result<_, _>>()?;

@@ -18,7 +18,7 @@
 //!   default pelvic tilt offset of 5° unless `parameters.json` records `pelvic_tilt_offset_deg`;
 //! - `report.html`: one self-contained page (see `src/report/html.rs`).
 //!
-//! Without `joint_angles.csv` or without a complete stride in `summary.json`, the two %GC plots
+//! Without rows in `joint_angles.csv` or without a complete stride in `summary.json`, the two %GC plots
 //! are skipped (and earlier copies of them removed, so the folder never shows plots of another
 //! run); the page says why. A missing or malformed file is a [`ReportError`] naming it; a folder
 //! without `summary.json` is "not a run folder".
@@ -186,9 +186,11 @@ pub fn build(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let path = dir.join("trajectory.csv");
     let trajectory = files::parse_trajectory(&path, &files::read_text(&path)?)?;
     let path = dir.join("joint_angles.csv");
+    // A failed first cycle leaves the header alone.
     let angles = files::read_optional(&path)?
         .map(|text| files::parse_joint_angles(&path, &text))
-        .transpose()?;
+        .transpose()?
+        .filter(|cycles| !cycles.percent_gc.is_empty());
     let path = dir.join("config.toml");
     let config = files::read_text(&path)?;
     files::check_config(&path, &config)?;
@@ -228,8 +230,8 @@ pub fn build(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
         None => {
             remove_stale(&stem)?;
             notes.push(
-                "No joint-angle plot: joint_angles.csv is absent (the first gait cycle did not \
-                 complete)."
+                "No joint-angle plot: joint_angles.csv is absent or has no rows (the first gait \
+                 cycle did not complete)."
                     .to_string(),
             );
         }

@@ -370,11 +370,7 @@ pub fn trajectory_csv(outcome: &Outcome) -> String {
 /// `joint_angles.csv`: clinical angles (deg) over 0..100 % GC.
 pub fn joint_angles_csv(cycles: &crate::evaluation::JointAngleCycles) -> String {
     let columns = cycles.columns();
-    let mut out = String::from("percent_gc");
-    for (name, _) in &columns {
-        let _ = write!(out, ",{name}");
-    }
-    out.push('\n');
+    let mut out = joint_angles_header();
     for (k, pct) in cycles.percent_gc.iter().enumerate() {
         let _ = write!(out, "{pct}");
         for (_, values) in &columns {
@@ -383,6 +379,14 @@ pub fn joint_angles_csv(cycles: &crate::evaluation::JointAngleCycles) -> String 
         out.push('\n');
     }
     out
+}
+
+/// The header line of `joint_angles.csv`.
+fn joint_angles_header() -> String {
+    format!(
+        "percent_gc,{}\n",
+        crate::evaluation::JOINT_ANGLE_COLUMNS.join(",")
+    )
 }
 
 /// `events.csv`: every period-ending event.
@@ -655,8 +659,11 @@ fn fill(dir: &Path, prepared: &Prepared, outcome: &Outcome) -> Result<(), RunFol
     write(&dir.join("mpc_steps.csv"), &mpc_steps_csv(outcome))?;
     write(&dir.join("config.toml"), &config_toml(prepared))?;
     write(&dir.join("parameters.json"), &parameters_json(prepared))?;
-    if let Some(cycles) = &outcome.cycles {
-        write(&dir.join("joint_angles.csv"), &joint_angles_csv(cycles))?;
-    }
+    // Without a complete first cycle, the header alone: the file is always there.
+    let joint_angles = match &outcome.cycles {
+        Some(cycles) => joint_angles_csv(cycles),
+        None => joint_angles_header(),
+    };
+    write(&dir.join("joint_angles.csv"), &joint_angles)?;
     Ok(())
 }
