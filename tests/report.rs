@@ -501,4 +501,13 @@ fn missing_and_malformed_files_are_named() {
     std::fs::write(dir.join("trajectory.csv"), text).unwrap();
     let error = gaitmpc::report::build(&dir).unwrap_err();
     assert!(error.message.contains("tau_knee_r_nm"), "{error}");
+
+    // Rows that stop short of the simulated time: a truncated file.
+    write_folder(&dir, &params);
+    let text = trajectory_csv(&params);
+    let kept: Vec<&str> = text.lines().take(text.lines().count() / 2).collect();
+    std::fs::write(dir.join("trajectory.csv"), kept.join("\n") + "\n").unwrap();
+    let error = gaitmpc::report::build(&dir).unwrap_err();
+    assert!(error.path.ends_with("trajectory.csv"), "{error}");
+    assert!(error.message.contains("truncated"), "{error}");
 }

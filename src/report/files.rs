@@ -458,6 +458,36 @@ pub(crate) fn parse_trajectory(path: &Path, text: &str) -> Result<Trajectory, Re
     Ok(out)
 }
 
+/// Checks that the trajectory runs to the simulated time `summary.json` gives (to within 10 ms
+/// and two of its own row spacings): a truncated file would otherwise draw a part of the walk
+/// beside a summary of all of it.
+pub(crate) fn check_trajectory_length(
+    path: &Path,
+    trajectory: &Trajectory,
+    simulated_time_s: Option<f64>,
+) -> Result<(), ReportError> {
+    let Some(simulated) = simulated_time_s.filter(|s| s.is_finite()) else {
+        return Ok(());
+    };
+    // A run starts at t = 0, so its rows end at the simulated time less at most one
+    // recording interval.
+    let end = trajectory.t.last().copied().unwrap_or(0.0);
+    let spacing = match trajectory.t.len() {
+        n if n >= 2 => trajectory.t[n - 1] - trajectory.t[n - 2],
+        _ => 0.0,
+    };
+    if end < simulated - (0.01 + 2.0 * spacing) {
+        return Err(error(
+            path,
+            format!(
+                "its rows end at t = {end} s, but summary.json records {simulated} s simulated \
+                 (a truncated file?)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Parses `events.csv` (`kind,side,time_s,point`).
 pub(crate) fn parse_events(path: &Path, text: &str) -> Result<Vec<Event>, ReportError> {
     let csv = Csv::read(path, text)?;

@@ -185,6 +185,7 @@ pub fn build(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let events = files::parse_events(&path, &files::read_text(&path)?)?;
     let path = dir.join("trajectory.csv");
     let trajectory = files::parse_trajectory(&path, &files::read_text(&path)?)?;
+    files::check_trajectory_length(&path, &trajectory, summary.simulated_time_s)?;
     let path = dir.join("joint_angles.csv");
     // A failed first cycle leaves the header alone.
     let angles = files::read_optional(&path)?
