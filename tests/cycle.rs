@@ -361,6 +361,27 @@ fn a_configured_speed_alone_gives_the_step_by_the_walk_ratio() {
     config.targets.step_length_m = Some(0.65);
     let from_step = prepared("subject2", config);
     assert!((from_step.targets.speed_mps - run::speed_from_step_length(0.65)).abs() < 1e-12);
+    // summary.json's targets.origin and targets.source.
+    use run::{TargetOrigin, TargetSource};
+    let said = |p: &run::Prepared| (p.target_origin, p.step_source);
+    assert_eq!(
+        said(&measured),
+        (TargetOrigin::MeasuredGait, TargetSource::Given)
+    );
+    assert_eq!(
+        said(&from_speed),
+        (TargetOrigin::Configuration, TargetSource::StepFromSpeed)
+    );
+    assert_eq!(
+        said(&from_step),
+        (TargetOrigin::Configuration, TargetSource::SpeedFromStep)
+    );
+    // A run replayed from its config.toml: both targets configured.
+    let replayed = prepared("subject2", measured.inputs.config.clone());
+    assert_eq!(
+        said(&replayed),
+        (TargetOrigin::Configuration, TargetSource::Given)
+    );
 }
 
 /// `[targets] upward_velocity_mps`: absent, it comes from normal gait (−0.0086 m/s for

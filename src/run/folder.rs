@@ -132,6 +132,7 @@ struct Continuity {
 
 #[derive(Serialize)]
 struct Targets {
+    origin: super::TargetOrigin,
     source: super::TargetSource,
     step_length_m: f64,
     speed_mps: f64,
@@ -286,6 +287,7 @@ fn summary_json(prepared: &Prepared, outcome: &Outcome) -> String {
             })
             .collect(),
         targets: Targets {
+            origin: prepared.target_origin,
             source: prepared.step_source,
             step_length_m: prepared.targets.step_length_m,
             speed_mps: prepared.targets.speed_mps,

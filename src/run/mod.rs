@@ -73,6 +73,8 @@ pub struct Prepared {
     pub measured_gait: String,
     /// Where the step length and speed targets came from.
     pub step_source: TargetSource,
+    /// Where the targets were given.
+    pub target_origin: TargetOrigin,
 }
 
 impl Prepared {
@@ -105,11 +107,22 @@ impl Prepared {
     }
 }
 
-/// Where the step-length and speed targets came from.
+/// Where the step-length and speed targets were given: the configuration's `[targets]` or the
+/// subject's measured gait (`summary.json`'s `targets.origin`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TargetOrigin {
+    /// The configuration's `[targets]` (a resolved `config.toml` replayed gives both there).
+    Configuration,
+    /// The subject's measured gait for the condition (or its normal gait; `measured.record`).
+    MeasuredGait,
+}
+
+/// How the pair of step-length and speed targets was completed (`targets.source`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum TargetSource {
-    /// Both given (configuration or measured gait).
+    /// Both given where `TargetOrigin` says.
     Given,
     /// The step length from the speed, by the walk ratio.
     StepFromSpeed,
@@ -155,13 +168,18 @@ pub fn prepare(mut inputs: Inputs) -> Result<Prepared, InputError> {
     // there, the other follows by the walk ratio (not from the measured gait, which would
     // pair a new speed with the old step length); neither, both from the measured gait.
     let configured = &inputs.config.targets;
-    let (given_step, given_speed) =
+    let (given_step, given_speed, target_origin) =
         if configured.step_length_m.is_some() || configured.speed_mps.is_some() {
-            (configured.step_length_m, configured.speed_mps)
+            (
+                configured.step_length_m,
+                configured.speed_mps,
+                TargetOrigin::Configuration,
+            )
         } else {
             (
                 subject.step_length_m(&measured),
                 subject.walking_speed_mps(&measured),
+                TargetOrigin::MeasuredGait,
             )
         };
     let (step_length_m, speed_mps, step_source) = match (given_step, given_speed) {
@@ -199,6 +217,7 @@ pub fn prepare(mut inputs: Inputs) -> Result<Prepared, InputError> {
         body_weight_n,
         measured_gait,
         step_source,
+        target_origin,
     })
 }
 
