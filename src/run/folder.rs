@@ -118,7 +118,11 @@ struct SummaryPeriod {
     name: &'static str,
     kind: &'static str,
     lead: &'static str,
+    /// The plant time of the state the period starts from (s): the end of the plant step in
+    /// which the previous period's event was found.
     start_s: f64,
+    /// The time of the period's event (s), located inside its plant step, so up to one step
+    /// (0.1 ms) before the next period's `start_s`; or of its failure.
     end_s: f64,
     ended_by: String,
     mpc_steps: usize,
