@@ -413,6 +413,10 @@ impl<'a> PeriodController<'a> {
             // Apply one control window.
             let until = t0 + window;
             let command = LawCommand { law: &self.law };
+            // The state at the window's start when a sample is due there: only the run's
+            // initial state, with the torque its first step applies (every later due time is
+            // met after the plant step that reaches it).
+            recorder.record(self.plant, state, &command);
             while state.t < until - 1e-12 {
                 let before = all_events.len();
                 let step_start = state.t;
