@@ -449,6 +449,10 @@ pub fn simulate(
                 .and_then(|p| p.first_plan.clone()),
         );
         controller.set_previous_torque(previous_torque);
+        // From the second stride on: the same period's event state in the first stride.
+        if index >= 4 {
+            controller.set_first_stride_event(Some(periods[index % 4].end_state));
+        }
         let mut result = controller.run(&mut state, &mut recorder);
         previous_torque = Some(controller.applied_torque(&state));
         if settings.periods.is_none() {
@@ -621,6 +625,7 @@ pub fn period_setup(
             PeriodKind::DoubleSupport => targets.toe_off_posture,
         },
         lead_toe_off_posture: targets.lead_toe_off_posture,
+        first_stride_event: None,
     }
 }
 

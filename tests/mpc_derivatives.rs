@@ -201,6 +201,30 @@ fn single_support_derivatives_with_foot_placement() {
     assert!(error < 1e-6, "{error:e}: {at}");
 }
 
+/// The same single support with the first stride's heel-strike state as a target
+/// (`first_stride_state`; a state 0.05 off in every coordinate and velocity): its rows are
+/// the prediction's end state, its gradients the end state's sensitivities.
+#[test]
+fn single_support_derivatives_with_the_first_stride_state() {
+    let mut config = MpcConfig::default_preset();
+    config.mpc.single_support_switches = true;
+    config.costs.single_support.first_stride_state = 1e3;
+    let prepared = prepared(config);
+    let state =
+        gaitmpc::study::first_table_4_1_toe_off(&prepared).expect("a reachable toe-off pose");
+    // The start state moved by −0.05, 0 or +0.05 in turn.
+    let start: Vec<f64> = state.q.iter().chain(state.qd.iter()).copied().collect();
+    let mut reference = [0.0; 18];
+    for (i, r) in reference.iter_mut().enumerate() {
+        *r = start[i] + 0.05 * ((i % 3) as f64 - 1.0);
+    }
+    let mut controller = prepared.period_controller(1, &state);
+    controller.set_first_stride_event(Some(reference));
+    let (error, at) = worst_error_of(&mut controller, &state);
+    eprintln!("single support, first-stride state: worst relative error {error:.2e} ({at})");
+    assert!(error < 1e-6, "{error:e}: {at}");
+}
+
 /// The same single support with the late-stance force bound on (its rows sum the stance
 /// foot's vertical forces over the prediction's last nodes).
 #[test]

@@ -307,10 +307,30 @@ pub struct SingleSupportCosts {
     /// and 40 ms; Zajac 1989, Crit. Rev. Biomed. Eng. 17:359–411). Not in the thesis; 0 = off.
     #[serde(default)]
     pub torque_continuity: f64,
+    /// The first stride as the orbit to return to: from the second stride on, Σ (qᵢ(T) −
+    /// qᵢ*)² over the heel-strike state's pelvis height, trunk angle and six joint angles
+    /// (1/m², 1/rad²) plus `first_stride_velocity_scale` times Σ (q̇ᵢ(T) − q̇ᵢ*)² over its nine
+    /// velocities, where * is the plant's state at the same heel strike of the first stride
+    /// (the horizontal position is free). An event-to-event return map to a cycle the model
+    /// has walked, as periodic-orbit control of walking robots uses (Westervelt, Grizzle &
+    /// Koditschek 2003, IEEE Trans. Autom. Control 48:42–56); the later strides otherwise
+    /// sink and slow (docs/mpc.md, stop 21). The first stride, and so every single cycle, is
+    /// unchanged. Not in the thesis; 0 = off. Measured with `gait study strides` (stop 25):
+    /// docs/mpc.md.
+    #[serde(default)]
+    pub first_stride_state: f64,
+    /// The velocities' weight in `first_stride_state` relative to the positions' (s²): 0.01
+    /// weighs a 1 rad/s velocity error as a 0.1 rad angle error.
+    #[serde(default = "first_stride_velocity_scale")]
+    pub first_stride_velocity_scale: f64,
 }
 
 fn foot_placement_max() -> f64 {
     0.6
+}
+
+fn first_stride_velocity_scale() -> f64 {
+    0.01
 }
 
 /// Weights of the double-support cost terms.
@@ -569,6 +589,8 @@ impl MpcConfig {
                     foot_placement: 0.0,
                     foot_placement_max: foot_placement_max(),
                     torque_continuity: 0.0,
+                    first_stride_state: 0.0,
+                    first_stride_velocity_scale: first_stride_velocity_scale(),
                 },
                 double_support: DoubleSupportCosts {
                     forward_velocity: 1.0e3,
@@ -766,7 +788,7 @@ impl MpcConfig {
         }
         // (field, value, lowest, highest, unit), checked in this order.
         #[rustfmt::skip]
-        let ranges: [(&str, f64, f64, f64, &str); 51] = [
+        let ranges: [(&str, f64, f64, f64, &str); 53] = [
             ("mpc.internal_step_s", m.internal_step_s, 1e-4, 0.05, "s"),
             ("mpc.control_window_s", m.control_window_s, m.internal_step_s, 0.2, "s"),
             ("mpc.laguerre_scaling", m.laguerre_scaling, 0.0, 0.999, ""),
@@ -797,6 +819,8 @@ impl MpcConfig {
             ("costs.single_support.foot_placement", s.foot_placement, 0.0, 1e9, ""),
             ("costs.single_support.foot_placement_max", s.foot_placement_max, -1.0, 2.0, ""),
             ("costs.single_support.torque_continuity", s.torque_continuity, 0.0, 1e9, ""),
+            ("costs.single_support.first_stride_state", s.first_stride_state, 0.0, 1e9, ""),
+            ("costs.single_support.first_stride_velocity_scale", s.first_stride_velocity_scale, 0.0, 1.0, "s^2"),
             ("costs.double_support.forward_velocity", d.forward_velocity, 0.0, 1e9, ""),
             ("costs.double_support.orbital_velocity", d.orbital_velocity, 0.0, 1e9, ""),
             ("costs.double_support.lead_knee", d.lead_knee, 0.0, 1e9, ""),

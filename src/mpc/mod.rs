@@ -586,6 +586,12 @@ impl<'a> PeriodController<'a> {
         }
     }
 
+    /// The plant state at this period's event in the first stride (`first_stride_state`;
+    /// `cycle::simulate` sets it from the second stride on).
+    pub fn set_first_stride_event(&mut self, state: Option<[f64; 2 * NQ]>) {
+        self.setup.first_stride_event = state;
+    }
+
     /// A recovery starting point: the first plan of the previous period of the same kind.
     pub fn set_seed(&mut self, plan: Option<(Vec<f64>, f64)>) {
         self.seed = plan;
@@ -1463,6 +1469,63 @@ mod tests {
             }
             assert_eq!(live.objective, all.objective);
         }
+    }
+
+    /// `costs.single_support.first_stride_state`: with a first-stride event state set, a
+    /// single support's objective grows by exactly w Σ (qᵢ(T) − qᵢ*)² over every coordinate
+    /// but x plus w·s Σ (q̇ᵢ(T) − q̇ᵢ*)², at the prediction's end state; without one, or in
+    /// double support, nothing changes.
+    #[test]
+    fn the_first_stride_state_target_charges_the_end_state_distance() {
+        use crate::solver::{EvalLevel, Nlp, NlpEval};
+        let mut config = MpcConfig::default_preset();
+        config.costs.single_support.first_stride_state = 1e3;
+        config.costs.single_support.first_stride_velocity_scale = 0.01;
+        let prepared = subject2_normal(config);
+        let state = crate::study::first_table_4_1_toe_off(&prepared).expect("a reachable pose");
+        let mut reference = [0.0; 2 * NQ];
+        for (i, r) in reference.iter_mut().enumerate() {
+            *r = 0.05 * ((i as f64) * 1.3).sin();
+        }
+        let objective_and_end = |period: usize, at: &PlantState, event: Option<[f64; 2 * NQ]>| {
+            let mut controller = prepared.period_controller(period, at);
+            controller.set_first_stride_event(event);
+            let (setup, law, x0, active) = controller.first_step_parts(at);
+            let mut problem = MpcProblem::new(
+                &setup,
+                &prepared.inputs.config,
+                &controller.internal,
+                &law,
+                at.t,
+                x0,
+                active,
+            );
+            let z = problem.initial_point();
+            let mut out = NlpEval::new(problem.dims());
+            problem
+                .evaluate(&z, EvalLevel::Values, &mut out)
+                .expect("the point evaluates");
+            let end = *problem.rollout.states.last().expect("a prediction");
+            (out.objective, end)
+        };
+        let (without, end) = objective_and_end(1, &state, None);
+        let (with, end_with) = objective_and_end(1, &state, Some(reference));
+        assert_eq!(end, end_with, "the prediction itself is unchanged");
+        let expected: f64 = (1..2 * NQ)
+            .map(|i| {
+                let w = if i < NQ { 1e3 } else { 1e3 * 0.01 };
+                w * (end[i] - reference[i]).powi(2)
+            })
+            .sum();
+        assert!(expected > 1.0, "{expected}");
+        assert!(
+            ((with - without) - expected).abs() <= 1e-9 * expected,
+            "{with} − {without} against {expected}"
+        );
+        // Double support: not charged.
+        let (ds_without, _) = objective_and_end(0, &prepared.initial, None);
+        let (ds_with, _) = objective_and_end(0, &prepared.initial, Some(reference));
+        assert_eq!(ds_without, ds_with);
     }
 
     /// With torque continuity on, the plan a period starts with (what the plant runs until

@@ -86,6 +86,10 @@ pub struct PeriodSetup {
     /// Hip, knee and ankle angles (model, rad) of the leading leg at toe-off in normal gait
     /// (double support's `lead_knee` target; unused in single support).
     pub lead_toe_off_posture: [f64; 3],
+    /// The plant state (q, q̇) at this period's event in the first stride, from the second
+    /// stride on (`None` before, and for periods run alone): the single-support
+    /// `first_stride_state` target.
+    pub first_stride_event: Option<[f64; 2 * NQ]>,
 }
 
 /// A contact change inside the horizon, at a time that is a decision variable.
@@ -1289,6 +1293,26 @@ impl<'a> MpcProblem<'a> {
                     gradient: self.state_gradient(last, i, derivatives),
                 };
                 least_squares(posture_w, &r, &mut objective, &mut gradient, &mut hessian);
+            }
+        }
+        // ---- the first stride's heel-strike state (from the second stride on) ----
+        let first_stride = &weights.single_support;
+        if setup.kind == PeriodKind::SingleSupport
+            && first_stride.first_stride_state > 0.0
+            && let Some(reference) = &setup.first_stride_event
+        {
+            // Every coordinate but the horizontal position, then every velocity.
+            for i in 1..2 * NQ {
+                let w = if i < NQ {
+                    first_stride.first_stride_state
+                } else {
+                    first_stride.first_stride_state * first_stride.first_stride_velocity_scale
+                };
+                let r = Row {
+                    value: self.rollout.states[last][i] - reference[i],
+                    gradient: self.state_gradient(last, i, derivatives),
+                };
+                least_squares(w, &r, &mut objective, &mut gradient, &mut hessian);
             }
         }
         // ---- the lead knee at toe-off (weight acceptance within normal gait's flexion) ----
