@@ -315,8 +315,9 @@ pub struct SingleSupportCosts {
     /// has walked, as periodic-orbit control of walking robots uses (Westervelt, Grizzle &
     /// Koditschek 2003, IEEE Trans. Autom. Control 48:42–56); the later strides otherwise
     /// sink and slow (docs/mpc.md, stop 21). The first stride, and so every single cycle, is
-    /// unchanged. Not in the thesis; 0 = off. Measured with `gait study strides` (stop 25):
-    /// docs/mpc.md.
+    /// unchanged. Not in the thesis (0 in the faithful preset). Default 1e3, measured with
+    /// `gait study strides` over twelve inputs (stop 25): 249 of 360 strides, 122 within
+    /// every bound, against 190 and 103 with 0 (docs/mpc.md).
     #[serde(default)]
     pub first_stride_state: f64,
     /// The velocities' weight in `first_stride_state` relative to the positions' (s²): 0.01
@@ -589,7 +590,10 @@ impl MpcConfig {
                     foot_placement: 0.0,
                     foot_placement_max: foot_placement_max(),
                     torque_continuity: 0.0,
-                    first_stride_state: 0.0,
+                    // 1e3 by measurement (stop 25, docs/mpc.md): five strides over twelve
+                    // inputs 249 of 360 (122 within every bound) against 190 (103) without;
+                    // the single cycles are the same.
+                    first_stride_state: 1.0e3,
                     first_stride_velocity_scale: first_stride_velocity_scale(),
                 },
                 double_support: DoubleSupportCosts {
@@ -655,6 +659,7 @@ impl MpcConfig {
         c.costs.single_support.forward_velocity = 0.0;
         c.costs.single_support.end_posture = 0.0;
         c.costs.single_support.duration = 0.0;
+        c.costs.single_support.first_stride_state = 0.0;
         c.costs.double_support.end_posture = 0.0;
         c.costs.double_support.effort = 0.0;
         c.costs.double_support.upward_velocity = 1.0e3;
