@@ -583,28 +583,23 @@ fn a_failed_simulation_writes_its_whole_run_folder() {
     std::fs::remove_dir_all(&tmp).unwrap();
 }
 
-/// `gait … | head`: a closed standard output ends the program without a panic.
+/// `gait … | head`: a closed standard output ends the program by SIGPIPE, without a panic.
+/// The pipe's reading end is closed before the program starts, so its first write fails.
 #[test]
 #[cfg(unix)]
 fn a_closed_stdout_ends_the_program_quietly() {
     use std::os::unix::process::ExitStatusExt;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_gait"))
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = Command::new(env!("CARGO_BIN_EXE_gait"))
         .args(["model", "eval", "--q", "0,0.95,0,0.1,-0.2,0.05,-0.1,-0.3,0"])
-        .stdout(std::process::Stdio::piped())
+        .stdout(writer)
         .stderr(std::process::Stdio::piped())
-        .spawn()
+        .output()
         .unwrap();
-    // Close the reading end before the program writes anything.
-    drop(child.stdout.take());
-    let out = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!stderr.contains("panicked"), "{stderr}");
-    // Ended by SIGPIPE (13), as `cat` or `grep` would be, or with success.
-    assert!(
-        out.status.signal() == Some(13) || out.status.success(),
-        "{:?}",
-        out.status
-    );
+    assert_eq!(out.status.signal(), Some(13), "{:?}", out.status);
 }
 
 #[test]

@@ -202,8 +202,9 @@ fn single_support_derivatives_with_foot_placement() {
 }
 
 /// The same single support with the first stride's heel-strike state as a target
-/// (`first_stride_state`; a state 0.05 off in every coordinate and velocity): its rows are
-/// the prediction's end state, its gradients the end state's sensitivities.
+/// (`first_stride_state`; the reference is the start state moved by −0.05, 0 or +0.05 in
+/// turn): its rows are the prediction's end state, its gradients the end state's
+/// sensitivities.
 #[test]
 fn single_support_derivatives_with_the_first_stride_state() {
     let mut config = MpcConfig::default_preset();

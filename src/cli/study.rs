@@ -32,7 +32,7 @@ pub struct StudyArgs {
     /// Output folder (default: studies/KIND).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Parallel jobs, 1 to 256 (default: the number of cores). The tables do not depend on it.
+    /// Parallel jobs, 1 to 256 (default: the number of cores, at most 256). The tables do not depend on it.
     #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=256))]
     pub jobs: Option<usize>,
     /// MPC configuration the study starts from (default: the `default` preset).
@@ -66,7 +66,7 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
     };
     let jobs = args.jobs.unwrap_or_else(|| {
         std::thread::available_parallelism()
-            .map(|n| n.get())
+            .map(|n| n.get().min(256))
             .unwrap_or(1)
     });
     let out = args

@@ -311,7 +311,9 @@ pub struct SingleSupportCosts {
     /// qᵢ*)² over the heel-strike state's pelvis height, trunk angle and six joint angles
     /// (1/m², 1/rad²) plus `first_stride_velocity_scale` times Σ (q̇ᵢ(T) − q̇ᵢ*)² over its nine
     /// velocities, where * is the plant's state at the same heel strike of the first stride
-    /// (the horizontal position is free). An event-to-event return map to a cycle the model
+    /// (at the end of the 0.1 ms plant step in which it was found, so the velocities are
+    /// those a fraction of a millisecond into the compliant impact; the horizontal position
+    /// is free). An event-to-event return map to a cycle the model
     /// has walked, as periodic-orbit control of walking robots uses (Westervelt, Grizzle &
     /// Koditschek 2003, IEEE Trans. Autom. Control 48:42–56); the later strides otherwise
     /// sink and slow (docs/mpc.md, stop 21). The first stride, and so every single cycle, is
@@ -693,10 +695,12 @@ impl MpcConfig {
             match &error.field {
                 Some(field)
                     if error.kind == InputErrorKind::OutOfRange
-                        && WHOLE_NUMBER_RANGES.iter().any(|(f, _, _)| **f == **field) =>
+                        && whole_number_range(field).is_some() =>
                 {
                     let allowed = whole_number_allowed(field);
-                    error.allowed(allowed)
+                    let mut error = error.allowed(allowed);
+                    error.detail = None;
+                    error
                 }
                 _ => error,
             }
@@ -772,18 +776,18 @@ impl MpcConfig {
     fn validate(&self, ctx: &SourceContext) -> Result<(), InputError> {
         let (m, p, c) = (&self.mpc, &self.pd, &self.constraints);
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
-        // The whole numbers first, in WHOLE_NUMBER_RANGES' order.
+        // The whole numbers first, each by its name's range in WHOLE_NUMBER_RANGES.
         let whole_numbers = [
-            m.basis_functions,
-            m.first_step_iterations,
-            m.step_iterations,
-            m.recovery_iterations,
-            m.recovery_solves,
-            c.path_node_stride,
-            c.limit_node_stride,
+            ("mpc.basis_functions", m.basis_functions),
+            ("mpc.first_step_iterations", m.first_step_iterations),
+            ("mpc.step_iterations", m.step_iterations),
+            ("mpc.recovery_iterations", m.recovery_iterations),
+            ("mpc.recovery_solves", m.recovery_solves),
+            ("constraints.path_node_stride", c.path_node_stride),
+            ("constraints.limit_node_stride", c.limit_node_stride),
         ];
-        for ((field, lowest, highest), value) in WHOLE_NUMBER_RANGES.into_iter().zip(whole_numbers)
-        {
+        for (field, value) in whole_numbers {
+            let (lowest, highest) = whole_number_range(field).expect("a listed whole number");
             if !(lowest..=highest).contains(&value) {
                 return Err(ctx
                     .error(InputErrorKind::OutOfRange, field)
@@ -1054,7 +1058,8 @@ fn schema_problems(
 }
 
 /// The configuration's whole-number fields and their allowed ranges, checked by
-/// [`MpcConfig::validate`] and named when a value is negative or too large for TOML.
+/// [`MpcConfig::validate`] (which panics on a field missing here: every config test would
+/// fail) and named when a value is negative or too large for TOML.
 const WHOLE_NUMBER_RANGES: [(&str, usize, usize); 7] = [
     ("mpc.basis_functions", 4, 40),
     ("mpc.first_step_iterations", 1, 1000),
@@ -1065,13 +1070,18 @@ const WHOLE_NUMBER_RANGES: [(&str, usize, usize); 7] = [
     ("constraints.limit_node_stride", 1, 100),
 ];
 
-/// `lo..=hi` for a whole-number field of [`WHOLE_NUMBER_RANGES`] (else "non-negative").
-fn whole_number_allowed(path: &str) -> String {
-    match WHOLE_NUMBER_RANGES
+/// The allowed range of a whole-number field of [`WHOLE_NUMBER_RANGES`].
+fn whole_number_range(path: &str) -> Option<(usize, usize)> {
+    WHOLE_NUMBER_RANGES
         .iter()
         .find(|(field, _, _)| *field == path)
-    {
-        Some((_, lo, hi)) => format!("{lo}..={hi}"),
+        .map(|&(_, lo, hi)| (lo, hi))
+}
+
+/// `lo..=hi` for a whole-number field of [`WHOLE_NUMBER_RANGES`] (else "non-negative").
+fn whole_number_allowed(path: &str) -> String {
+    match whole_number_range(path) {
+        Some((lo, hi)) => format!("{lo}..={hi}"),
         None => "non-negative".to_string(),
     }
 }

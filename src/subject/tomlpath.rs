@@ -240,10 +240,8 @@ pub(crate) fn convert_toml_error(ctx: &SourceContext, err: &toml::de::Error) -> 
         let mut line = line;
         // The parser meets a table's keys in name order: report the unknown one written first.
         if let Some(known) = &expected {
-            let known: Vec<&str> = known
-                .split(',')
-                .map(|k| k.trim().trim_matches('`'))
-                .collect();
+            // serde lists them as "`a`, `b`, `c`" or "`a` or `b`": the back-quoted names.
+            let known: Vec<&str> = known.split('`').skip(1).step_by(2).collect();
             let table = field.strip_suffix(name).unwrap_or("").trim_end_matches('.');
             if let Some((first, offset)) = first_unknown_key(&ctx.text, table, &known) {
                 field = if table.is_empty() {
@@ -288,7 +286,8 @@ pub(crate) fn convert_toml_error(ctx: &SourceContext, err: &toml::de::Error) -> 
         // TOML integers are 64-bit: the parser reads a longer one and cannot store it.
         let mut e = InputError::new(&ctx.file, InputErrorKind::OutOfRange)
             .line(line)
-            .allowed(format!("of TOML integers {}..={}", i64::MIN, i64::MAX));
+            .allowed(format!("of TOML integers {}..={}", i64::MIN, i64::MAX))
+            .detail("a larger number is written as a decimal (1e20), then checked against the field's own range");
         if let Some(p) = path {
             e = e.field(p);
         }
