@@ -55,37 +55,43 @@ pub(crate) fn line_of_offset(text: &str, offset: usize) -> usize {
         + 1
 }
 
-/// The line where the key (or array element) at `path` is written, if the text parses and the
-/// path exists.
-pub(crate) fn line_of_path(text: &str, path: &str) -> Option<usize> {
-    let root = DeTable::parse(text).ok()?;
-    let steps = parse_path(path);
+/// A value found by [`walk`] (`None`: the root table) and the span of its key or element.
+type Walked<'t, 'a> = (
+    Option<&'t Spanned<DeValue<'a>>>,
+    Option<std::ops::Range<usize>>,
+);
+
+/// The value at `path` under `root` (`None` for the empty path: the root itself) and the
+/// span where its key (or array element) is written, if the path exists.
+fn walk<'t, 'a>(root: &'t DeTable<'a>, path: &str) -> Option<Walked<'t, 'a>> {
     let mut span = None;
-    let mut table: Option<&DeTable<'_>> = Some(root.get_ref());
-    let mut value: Option<&Spanned<DeValue<'_>>> = None;
-    for step in &steps {
+    let mut value: Option<&'t Spanned<DeValue<'a>>> = None;
+    for step in parse_path(path) {
         match step {
             Step::Key(key) => {
-                let t = match (table, value) {
-                    (Some(t), None) => t,
-                    (_, Some(v)) => v.get_ref().as_table()?,
-                    (None, None) => return None,
+                let table = match value {
+                    None => root,
+                    Some(v) => v.get_ref().as_table()?,
                 };
-                let (k, v) = t
-                    .iter()
-                    .find(|(k, _)| k.get_ref().as_ref() == key.as_str())?;
+                let (k, v) = table.iter().find(|(k, _)| k.get_ref().as_ref() == key)?;
                 span = Some(k.span());
                 value = Some(v);
-                table = None;
             }
             Step::Index(i) => {
-                let array = value?.get_ref().as_array()?;
-                let item = array.get(*i)?;
+                let item = value?.get_ref().as_array()?.get(i)?;
                 span = Some(item.span());
                 value = Some(item);
             }
         }
     }
+    Some((value, span))
+}
+
+/// The line where the key (or array element) at `path` is written, if the text parses and the
+/// path exists.
+pub(crate) fn line_of_path(text: &str, path: &str) -> Option<usize> {
+    let root = DeTable::parse(text).ok()?;
+    let (_, span) = walk(root.get_ref(), path)?;
     span.map(|s| line_of_offset(text, s.start))
 }
 
@@ -173,23 +179,10 @@ fn find_in_value(value: &Spanned<DeValue<'_>>, offset: usize, by_value: bool) ->
 /// one written first in `text`, with its byte offset.
 fn first_unknown_key(text: &str, table_path: &str, known: &[&str]) -> Option<(String, usize)> {
     let root = DeTable::parse(text).ok()?;
-    let mut table: &DeTable<'_> = root.get_ref();
-    let mut value: Option<&Spanned<DeValue<'_>>> = None;
-    for step in parse_path(table_path) {
-        let next = match (step, value) {
-            (Step::Key(key), None) => table.iter().find(|(k, _)| k.get_ref().as_ref() == key)?.1,
-            (Step::Key(key), Some(v)) => {
-                let t = v.get_ref().as_table()?;
-                t.iter().find(|(k, _)| k.get_ref().as_ref() == key)?.1
-            }
-            (Step::Index(i), Some(v)) => v.get_ref().as_array()?.get(i)?,
-            (Step::Index(_), None) => return None,
-        };
-        value = Some(next);
-    }
-    if let Some(v) = value {
-        table = v.get_ref().as_table()?;
-    }
+    let table = match walk(root.get_ref(), table_path)? {
+        (None, _) => root.get_ref(),
+        (Some(value), _) => value.get_ref().as_table()?,
+    };
     table
         .iter()
         .filter(|(k, _)| !known.contains(&k.get_ref().as_ref()))
