@@ -8,6 +8,7 @@ use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use gaitmpc::evaluation::JOINT_ANGLE_COLUMNS;
 use gaitmpc::export::mot::{COLUMNS, MotMapping, parse_mot};
 use gaitmpc::model::{NQ, eom, reference_model, total_mass};
 
@@ -134,10 +135,13 @@ fn events_csv() -> String {
     out
 }
 
+/// The header line gait writes in `joint_angles.csv`.
+fn joint_angles_header() -> String {
+    format!("percent_gc,{}\n", JOINT_ANGLE_COLUMNS.join(","))
+}
+
 fn joint_angles_csv() -> String {
-    let mut out = String::from(
-        "percent_gc,hip_flexion_r,knee_flexion_r,ankle_dorsiflexion_r,hip_flexion_l,knee_flexion_l,ankle_dorsiflexion_l\n",
-    );
+    let mut out = joint_angles_header();
     for k in 0..=100 {
         let a = 2.0 * PI * k as f64 / 100.0;
         let _ = writeln!(
@@ -211,23 +215,16 @@ fn summary_ok() -> serde_json::Value {
             serde_json::json!({"kind": kind, "side": side, "time_s": t, "point": point})
         })
         .collect();
-    let comparison: Vec<serde_json::Value> = [
-        "hip_flexion_r",
-        "knee_flexion_r",
-        "ankle_dorsiflexion_r",
-        "hip_flexion_l",
-        "knee_flexion_l",
-        "ankle_dorsiflexion_l",
-    ]
-    .iter()
-    .map(|name| {
-        serde_json::json!({
-            "name": name, "rms_deg": 7.26, "max_abs_deg": 15.0, "within_1sd_pct": 40.0,
-            "within_2sd_pct": 70.0, "correlation": 0.93, "range_deg": 40.0,
-            "normative_range_deg": 35.0
+    let comparison: Vec<serde_json::Value> = JOINT_ANGLE_COLUMNS
+        .iter()
+        .map(|name| {
+            serde_json::json!({
+                "name": name, "rms_deg": 7.26, "max_abs_deg": 15.0, "within_1sd_pct": 40.0,
+                "within_2sd_pct": 70.0, "correlation": 0.93, "range_deg": 40.0,
+                "normative_range_deg": 35.0
+            })
         })
-    })
-    .collect();
+        .collect();
     serde_json::json!({
         "status": "ok",
         "failure": null,
@@ -388,11 +385,7 @@ fn failed_run_gets_a_report_without_cycle_plots() {
     let dir = out_dir("failed");
     write_folder(&dir, &params);
     // What a failed run writes: the header alone.
-    std::fs::write(
-        dir.join("joint_angles.csv"),
-        "percent_gc,hip_flexion_r,knee_flexion_r,ankle_dorsiflexion_r,hip_flexion_l,knee_flexion_l,ankle_dorsiflexion_l\n",
-    )
-    .unwrap();
+    std::fs::write(dir.join("joint_angles.csv"), joint_angles_header()).unwrap();
     // A stale %GC plot of an earlier report must go.
     std::fs::write(dir.join("plots/joint_angles.png"), "stale").unwrap();
     let mut summary = summary_ok();
