@@ -1296,17 +1296,17 @@ impl<'a> MpcProblem<'a> {
             }
         }
         // ---- the first stride's heel-strike state (from the second stride on) ----
-        let first_stride = &weights.single_support;
+        let single = &weights.single_support;
         if setup.kind == PeriodKind::SingleSupport
-            && first_stride.first_stride_state > 0.0
+            && single.first_stride_state > 0.0
             && let Some(reference) = &setup.first_stride_event
         {
             // Every coordinate but the horizontal position, then every velocity.
             for i in 1..2 * NQ {
                 let w = if i < NQ {
-                    first_stride.first_stride_state
+                    single.first_stride_state
                 } else {
-                    first_stride.first_stride_state * first_stride.first_stride_velocity_scale
+                    single.first_stride_state * single.first_stride_velocity_scale
                 };
                 let r = Row {
                     value: self.rollout.states[last][i] - reference[i],
