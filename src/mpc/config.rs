@@ -14,7 +14,7 @@
 //! the field, the value and the allowed range.
 
 use crate::solver::QpMethod;
-use crate::subject::{InputError, InputErrorKind, SourceContext, check_range};
+use crate::subject::{InputError, InputErrorKind, SourceContext, check_range, format_range};
 use serde::{Deserialize, Serialize};
 
 /// Which torque parameterisation the MPC joints use.
@@ -691,18 +691,30 @@ impl MpcConfig {
         }
         let user: toml::Table = toml::from_str(text).map_err(|e| {
             let error = ctx.toml_error(&e);
-            // An integer too long for TOML: name the field's own range when it has one.
-            match &error.field {
-                Some(field)
-                    if error.kind == InputErrorKind::OutOfRange
-                        && whole_number_range(field).is_some() =>
-                {
-                    let allowed = whole_number_allowed(field);
-                    let mut error = error.allowed(allowed);
+            // An integer too long for TOML: name the field's own range when it has one (a
+            // decimal field's as the default preset has it).
+            let Some(field) = error.field.clone() else {
+                return error;
+            };
+            if error.kind != InputErrorKind::OutOfRange {
+                return error;
+            }
+            if whole_number_range(&field).is_some() {
+                let mut error = error.allowed(whole_number_allowed(&field));
+                error.detail = None;
+                return error;
+            }
+            match Self::default_preset()
+                .decimal_ranges()
+                .into_iter()
+                .find(|range| *range.0 == *field)
+            {
+                Some((_, _, lowest, highest, unit)) => {
+                    let mut error = error.allowed(format_range(lowest, highest, unit));
                     error.detail = None;
                     error
                 }
-                _ => error,
+                None => error,
             }
         })?;
         let preset_name = match user.get("configuration") {
@@ -773,31 +785,14 @@ impl MpcConfig {
         Self::parse(path, &text)
     }
 
-    fn validate(&self, ctx: &SourceContext) -> Result<(), InputError> {
+    /// The decimal fields as (field, value, lowest, highest, unit), in the order
+    /// [`MpcConfig::validate`] checks them. Two lower bounds depend on the configuration's own
+    /// `mpc.internal_step_s`.
+    #[rustfmt::skip]
+    fn decimal_ranges(&self) -> [(&'static str, f64, f64, f64, &'static str); 53] {
         let (m, p, c) = (&self.mpc, &self.pd, &self.constraints);
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
-        // The whole numbers first, each by its name's range in WHOLE_NUMBER_RANGES.
-        let whole_numbers = [
-            ("mpc.basis_functions", m.basis_functions),
-            ("mpc.first_step_iterations", m.first_step_iterations),
-            ("mpc.step_iterations", m.step_iterations),
-            ("mpc.recovery_iterations", m.recovery_iterations),
-            ("mpc.recovery_solves", m.recovery_solves),
-            ("constraints.path_node_stride", c.path_node_stride),
-            ("constraints.limit_node_stride", c.limit_node_stride),
-        ];
-        for (field, value) in whole_numbers {
-            let (lowest, highest) = whole_number_range(field).expect("a listed whole number");
-            if !(lowest..=highest).contains(&value) {
-                return Err(ctx
-                    .error(InputErrorKind::OutOfRange, field)
-                    .value(value)
-                    .allowed(whole_number_allowed(field)));
-            }
-        }
-        // (field, value, lowest, highest, unit), checked in this order.
-        #[rustfmt::skip]
-        let ranges: [(&str, f64, f64, f64, &str); 53] = [
+        [
             ("mpc.internal_step_s", m.internal_step_s, 1e-4, 0.05, "s"),
             ("mpc.control_window_s", m.control_window_s, m.internal_step_s, 0.2, "s"),
             ("mpc.laguerre_scaling", m.laguerre_scaling, 0.0, 0.999, ""),
@@ -853,8 +848,32 @@ impl MpcConfig {
             ("constraints.swing_knee_flexion_max_deg", c.swing_knee_flexion_max_deg, 0.0, 140.0, "deg"),
             ("constraints.swing_ankle_range_deg[0]", c.swing_ankle_range_deg[0], -90.0, 90.0, "deg"),
             ("constraints.swing_ankle_range_deg[1]", c.swing_ankle_range_deg[1], -90.0, 90.0, "deg"),
+        ]
+    }
+
+    fn validate(&self, ctx: &SourceContext) -> Result<(), InputError> {
+        let (m, c) = (&self.mpc, &self.constraints);
+        let (s, d) = (&self.costs.single_support, &self.costs.double_support);
+        // The whole numbers first, each by its name's range in WHOLE_NUMBER_RANGES.
+        let whole_numbers = [
+            ("mpc.basis_functions", m.basis_functions),
+            ("mpc.first_step_iterations", m.first_step_iterations),
+            ("mpc.step_iterations", m.step_iterations),
+            ("mpc.recovery_iterations", m.recovery_iterations),
+            ("mpc.recovery_solves", m.recovery_solves),
+            ("constraints.path_node_stride", c.path_node_stride),
+            ("constraints.limit_node_stride", c.limit_node_stride),
         ];
-        for (field, value, lowest, highest, unit) in ranges {
+        for (field, value) in whole_numbers {
+            let (lowest, highest) = whole_number_range(field).expect("a listed whole number");
+            if !(lowest..=highest).contains(&value) {
+                return Err(ctx
+                    .error(InputErrorKind::OutOfRange, field)
+                    .value(value)
+                    .allowed(whole_number_allowed(field)));
+            }
+        }
+        for (field, value, lowest, highest, unit) in self.decimal_ranges() {
             check_range(ctx, field, value, lowest, highest, unit)?;
         }
         let [plantar, dorsi] = c.swing_ankle_range_deg;

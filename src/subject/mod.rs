@@ -44,7 +44,7 @@ pub use convention::{
     model_to_clinical_deg,
 };
 pub use error::{InputError, InputErrorKind};
-pub(crate) use error::{SourceContext, check_range};
+pub(crate) use error::{SourceContext, check_range, format_range};
 pub use names::{Joint, Segment, SegmentKind, Side};
 pub use normative::AngleSource;
 pub use parameters::{
