@@ -174,11 +174,22 @@ pub struct MpcSettings {
     /// (measured in docs/mpc.md: off by default).
     #[serde(default)]
     pub screen_qp_rows: bool,
-    /// Which interior point solves the SQP's QP subproblems: `"clarabel"` (default) or
-    /// `"dense_interior_point"` (`solver::ipm`: the elastic slacks eliminated row by row,
-    /// one n×n Cholesky per iteration; the same QP and tolerances, measured in docs/mpc.md).
+    /// Which interior point solves the SQP's QP subproblems: `"dense_interior_point"`
+    /// (default since stop 26; `solver::ipm`: the elastic slacks eliminated row by row, one
+    /// n×n Cholesky per iteration; the same QP and tolerances, 4–8× faster cycles) or
+    /// `"clarabel"` (the faithful preset's and the default up to stop 25; measured in
+    /// docs/mpc.md).
     #[serde(default)]
     pub qp_method: QpMethod,
+    /// When the trust region admits a step that removes the linearised infeasibility
+    /// entirely, the SQP's penalty step must remove it too (N&W Algorithm 18.5 as written;
+    /// `SqpSettings::exact_feasibility_steering`). Off by default: the step need only reach
+    /// the fraction ε₁ of the best decrease, the rule N&W give for the case where full
+    /// feasibility is out of reach. With accurate QPs the exact rule drove the penalty from
+    /// 10 to 1e5 in one iteration of Subject 1 normal's first solve, which then crawled to a
+    /// plan of objective 1134 against 0.43 (docs/mpc.md). The faithful preset keeps it on.
+    #[serde(default)]
+    pub exact_feasibility_steering: bool,
     /// Trust radius (the SQP's scaled max-norm) below which a solve stops as making no
     /// progress. Default 1e-6: solves whose region has collapsed stop instead of crawling
     /// (Subject 2's one cycle 14.9 → 9.7 s; its second single support's first solve spent
@@ -484,6 +495,17 @@ pub struct ConstraintSettings {
     /// five, 14 with 1.0 and Subject 4 normal all five, 11 with 0.5 (docs/mpc.md). The
     /// faithful preset has no such bound (5.0).
     pub heel_strike_speed_mps: f64,
+    /// How far below the ground a single support's plan puts the swing heel at its end (m).
+    /// The plant registers heel strike when the heel crosses the ground; a plan that ends
+    /// with the heel exactly there leaves the strike to millimetres of model error (the
+    /// internal model's rigid stance foot against the plant's compliant one), and a heel
+    /// that stays a millimetre up runs the plan past its end (held steps, a re-plan, a short
+    /// or late step). Aiming a few millimetres low makes the strike fall just before the
+    /// planned end, as a swing trajectory aimed below the contact surface does on legged
+    /// robots. Default 0.004, chosen by measurement with the stop-26 default: 0, 2, 4 and
+    /// 6 mm in docs/mpc.md; the faithful preset's 0.
+    #[serde(default)]
+    pub heel_strike_depth_m: f64,
     /// How double support ends.
     pub toe_off_rule: ToeOffRule,
     /// Whether joint angles are kept inside their normal ranges at the path nodes.
@@ -561,7 +583,8 @@ impl MpcConfig {
                 initial_coefficient_nm: 0.0,
                 initial_guess_normal_moments: true,
                 screen_qp_rows: false,
-                qp_method: QpMethod::Clarabel,
+                qp_method: QpMethod::DenseInteriorPoint,
+                exact_feasibility_steering: false,
                 trust_radius_min: default_trust_radius_min(),
                 single_support_switches: false,
                 double_support_switches: true,
@@ -630,6 +653,7 @@ impl MpcConfig {
                 swing_knee_flexion_max_deg: 0.0,
                 swing_ankle_range_deg: any_ankle_angle(),
                 heel_strike_speed_mps: 1.0,
+                heel_strike_depth_m: 0.004,
                 toe_off_rule: ToeOffRule::LagToeUnloadedLeadToeDown,
                 joint_limits: true,
                 torque_limits: true,
@@ -670,6 +694,10 @@ impl MpcConfig {
         c.constraints.toe_off_rule = ToeOffRule::LagToeUnloaded;
         c.constraints.step_length_equality = true;
         c.constraints.heel_strike_speed_mps = 5.0;
+        c.constraints.heel_strike_depth_m = 0.0;
+        // Clarabel and N&W's steering rule as written, as its studies were measured with.
+        c.mpc.qp_method = QpMethod::Clarabel;
+        c.mpc.exact_feasibility_steering = true;
         c
     }
 
@@ -789,7 +817,7 @@ impl MpcConfig {
     /// [`MpcConfig::validate`] checks them. Two lower bounds depend on the configuration's own
     /// `mpc.internal_step_s`.
     #[rustfmt::skip]
-    fn decimal_ranges(&self) -> [(&'static str, f64, f64, f64, &'static str); 53] {
+    fn decimal_ranges(&self) -> [(&'static str, f64, f64, f64, &'static str); 54] {
         let (m, p, c) = (&self.mpc, &self.pd, &self.constraints);
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
         [
@@ -844,6 +872,7 @@ impl MpcConfig {
             ("constraints.friction_coefficient", c.friction_coefficient, 0.05, 3.0, ""),
             ("constraints.heel_strike_speed_mps", c.heel_strike_speed_mps, 0.0, 5.0, "m/s"),
             ("constraints.ground_tolerance_m", c.ground_tolerance_m, 0.0, 0.02, "m"),
+            ("constraints.heel_strike_depth_m", c.heel_strike_depth_m, 0.0, 0.02, "m"),
             ("constraints.min_step_fraction", c.min_step_fraction, 0.0, 1.0, ""),
             ("constraints.swing_knee_flexion_max_deg", c.swing_knee_flexion_max_deg, 0.0, 140.0, "deg"),
             ("constraints.swing_ankle_range_deg[0]", c.swing_ankle_range_deg[0], -90.0, 90.0, "deg"),

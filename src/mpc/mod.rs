@@ -262,6 +262,7 @@ fn sqp_settings(config: &MpcConfig, iterations: usize) -> SqpSettings {
         acceptable_kkt: 1e-2,
         tol_objective_stall: 1e-3,
         trust_radius_min: config.mpc.trust_radius_min,
+        exact_feasibility_steering: config.mpc.exact_feasibility_steering,
         qp: QpSettings {
             screen_inactive_rows: config.mpc.screen_qp_rows,
             method: config.mpc.qp_method,

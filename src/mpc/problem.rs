@@ -178,8 +178,11 @@ pub struct PlanDiagnostics {
 /// One constraint row of the step's NLP.
 #[derive(Clone, Debug)]
 enum RowSpec {
-    /// `y_point(t_node) − ground = 0` (heel strike; lead toe down).
+    /// `y_point(t_node) − ground = 0` (lead toe down; the toe down at a foot-flat switch).
     HeightAt { node: usize, point: usize },
+    /// `y_heel(t_node) − ground + depth = 0`: the swing heel at heel strike, aimed
+    /// `constraints.heel_strike_depth_m` below the ground.
+    HeelStrikeHeight { node: usize, point: usize },
     /// `x_swing heel − x_stance heel − step length = 0`, both heels at `t_node`.
     StepLength { node: usize },
     /// The swing heel at least `fraction` of the step-length target ahead of the stance heel:
@@ -580,7 +583,7 @@ impl<'a> MpcProblem<'a> {
         match setup.kind {
             PeriodKind::SingleSupport => {
                 let swing = swing.expect("single support has a swing foot");
-                eq.push(RowSpec::HeightAt {
+                eq.push(RowSpec::HeelStrikeHeight {
                     node: last,
                     point: heel_point(swing),
                 });
@@ -1580,6 +1583,19 @@ impl<'a> MpcProblem<'a> {
                     }
                 }
                 Row { value, gradient: g }
+            }
+            RowSpec::HeelStrikeHeight { node, point } => {
+                let mut row = self.raw_row(
+                    &RowSpec::HeightAt {
+                        node: *node,
+                        point: *point,
+                    },
+                    end_time,
+                    derivatives,
+                    cache,
+                );
+                row.value += c.heel_strike_depth_m;
+                row
             }
             RowSpec::ToeDownHeight { node, point } => self
                 .raw_row(

@@ -162,6 +162,11 @@ pub struct SqpSettings {
     /// Steering ε₂ (N&W Algorithm 18.5): the predicted merit decrease must be at least this
     /// fraction of ν times the decrease of linearised infeasibility. Default 0.1.
     pub merit_fraction: f64,
+    /// When the best linearised infeasibility achievable in the trust region is zero,
+    /// require the penalty step to reach zero too (N&W Algorithm 18.5 as written); when
+    /// false, require only the fraction `steering_fraction` of the best decrease, as in the
+    /// case where zero is out of reach. Default true.
+    pub exact_feasibility_steering: bool,
     /// Most QP solves of the steering loop per iteration (the first solve included).
     /// Default 6.
     pub max_steering_solves: usize,
@@ -203,6 +208,7 @@ impl Default for SqpSettings {
             penalty_increase: 10.0,
             steering_fraction: 0.1,
             merit_fraction: 0.1,
+            exact_feasibility_steering: true,
             max_steering_solves: 6,
             tol_infeasibility: 1e-7,
             second_order_correction: true,

@@ -911,7 +911,7 @@ impl SqpSolver {
                     return QpPhase::Stop(SqpStatus::Infeasible);
                 }
                 let good = |m: f64| {
-                    if best <= zero {
+                    if best <= zero && s.exact_feasibility_steering {
                         m <= zero
                     } else {
                         m0 - m >= s.steering_fraction * (m0 - best)
