@@ -1024,3 +1024,67 @@ fn dense_interior_point_reaches_the_same_optima() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// The steering rule when full linearised feasibility is within reach.
+
+/// min 50 (x² + y²) s.t. x + y = 1 from the origin. The trust region admits a step onto the
+/// line, so the best linearised infeasibility is 0. The first penalty step, at ν = 10,
+/// reaches (0.1, 0.1): 20 % of the way. N&W's rule as written demands all of it and raises
+/// ν; the fraction rule (ε₁ = 0.1 of the best decrease) keeps ν = 10. Both converge to
+/// (0.5, 0.5).
+struct SteepLine;
+
+impl Nlp for SteepLine {
+    fn dims(&self) -> NlpDims {
+        NlpDims::new(2, 1, 0)
+    }
+    fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        lower.fill(f64::NEG_INFINITY);
+        upper.fill(f64::INFINITY);
+    }
+    fn evaluate(
+        &mut self,
+        x: &[f64],
+        level: EvalLevel,
+        out: &mut NlpEval,
+    ) -> Result<(), EvaluationError> {
+        out.objective = 50.0 * (x[0] * x[0] + x[1] * x[1]);
+        out.c_eq[0] = x[0] + x[1] - 1.0;
+        if level == EvalLevel::ValuesAndDerivatives {
+            out.gradient.copy_from_slice(&[100.0 * x[0], 100.0 * x[1]]);
+            out.hessian.copy_from_slice(&[100.0, 0.0, 0.0, 100.0]);
+            out.jac_eq.copy_from_slice(&[1.0, 1.0]);
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn the_fraction_steering_rule_keeps_the_penalty_when_feasibility_is_within_reach() {
+    for method in [QpMethod::Clarabel, QpMethod::DenseInteriorPoint] {
+        let solve = |exact: bool| {
+            let settings = SqpSettings {
+                exact_feasibility_steering: exact,
+                qp: QpSettings {
+                    method,
+                    ..QpSettings::default()
+                },
+                ..SqpSettings::default()
+            };
+            SqpSolver::new(settings)
+                .expect("valid settings")
+                .solve(&mut SteepLine, &[0.0, 0.0])
+        };
+        let (exact, fraction) = (solve(true), solve(false));
+        report("steep line, exact steering", &exact);
+        report("steep line, fraction steering", &fraction);
+        assert_eq!(fraction.history[0].penalty, 10.0, "{method:?}");
+        assert!(exact.history[0].penalty >= 100.0, "{method:?}");
+        for r in [&exact, &fraction] {
+            assert_eq!(r.stats.status, SqpStatus::Converged, "{method:?}");
+            assert_abs_diff_eq!(r.x[0], 0.5, epsilon = 1e-6);
+            assert_abs_diff_eq!(r.x[1], 0.5, epsilon = 1e-6);
+        }
+    }
+}

@@ -1529,6 +1529,57 @@ mod tests {
         assert_eq!(ds_without, ds_with);
     }
 
+    /// `constraints.heel_strike_depth_m` moves the single support's heel-strike equality by
+    /// exactly that depth (the swing heel aimed below the ground) and changes no other row,
+    /// no objective and no prediction; double support has no such row.
+    #[test]
+    fn the_heel_strike_depth_lowers_the_heel_strike_row_only() {
+        use crate::solver::{EvalLevel, Nlp, NlpEval};
+        let evaluate = |depth: f64, period: usize| {
+            let mut config = MpcConfig::default_preset();
+            config.constraints.heel_strike_depth_m = depth;
+            let prepared = subject2_normal(config);
+            let state = if period == 1 {
+                crate::study::first_table_4_1_toe_off(&prepared).expect("a reachable pose")
+            } else {
+                prepared.initial.clone()
+            };
+            let mut controller = prepared.period_controller(period, &state);
+            let (setup, law, x0, active) = controller.first_step_parts(&state);
+            let mut problem = MpcProblem::new(
+                &setup,
+                &prepared.inputs.config,
+                &controller.internal,
+                &law,
+                state.t,
+                x0,
+                active,
+            );
+            let z = problem.initial_point();
+            let mut out = NlpEval::new(problem.dims());
+            problem
+                .evaluate(&z, EvalLevel::Values, &mut out)
+                .expect("the point evaluates");
+            out
+        };
+        let (level, lowered) = (evaluate(0.0, 1), evaluate(0.004, 1));
+        assert_eq!(level.objective, lowered.objective);
+        assert_eq!(level.c_ineq, lowered.c_ineq);
+        let moved: Vec<(usize, f64)> = level
+            .c_eq
+            .iter()
+            .zip(&lowered.c_eq)
+            .enumerate()
+            .filter(|(_, (a, b))| a != b)
+            .map(|(i, (a, b))| (i, b - a))
+            .collect();
+        assert_eq!(moved.len(), 1, "{moved:?}");
+        assert!((moved[0].1 - 0.004).abs() < 1e-15, "{moved:?}");
+        let (ds_level, ds_lowered) = (evaluate(0.0, 0), evaluate(0.004, 0));
+        assert_eq!(ds_level.c_eq, ds_lowered.c_eq);
+        assert_eq!(ds_level.objective, ds_lowered.objective);
+    }
+
     /// With torque continuity on, the plan a period starts with (what the plant runs until
     /// a first plan is applied) applies the previous period's torque at the period's start
     /// on every MPC joint, while the first solve starts from the guess as it was; with it
