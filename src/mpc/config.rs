@@ -176,7 +176,7 @@ pub struct MpcSettings {
     pub screen_qp_rows: bool,
     /// Which interior point solves the SQP's QP subproblems: `"dense_interior_point"`
     /// (default since stop 26; `solver::ipm`: the elastic slacks eliminated row by row, one
-    /// n×n Cholesky per iteration; the same QP and tolerances, 4–8× faster cycles) or
+    /// n×n Cholesky per iteration; the same QP and tolerances, cycles 4–7× faster) or
     /// `"clarabel"` (the faithful preset's and the default up to stop 25; measured in
     /// docs/mpc.md).
     #[serde(default)]
@@ -1172,13 +1172,16 @@ mod tests {
     /// The configuration files shipped in docs/configs/ parse and are the default with only
     /// the fields they name changed.
     #[test]
-    fn the_shipped_near_normal_swing_configuration_is_the_default_with_swing_ranges() {
+    fn the_shipped_near_normal_swing_configuration_is_stop_25s_default_with_swing_ranges() {
         let config = MpcConfig::parse(
             "docs/configs/near_normal_swing.toml",
             include_str!("../../docs/configs/near_normal_swing.toml"),
         )
         .expect("the shipped configuration parses");
         let mut expected = MpcConfig::default_preset();
+        expected.mpc.qp_method = QpMethod::Clarabel;
+        expected.mpc.exact_feasibility_steering = true;
+        expected.constraints.heel_strike_depth_m = 0.0;
         expected.constraints.swing_knee_flexion_max_deg = 70.0;
         expected.constraints.swing_ankle_range_deg = [-25.0, 10.0];
         assert_eq!(config, expected);
