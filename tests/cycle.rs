@@ -103,7 +103,8 @@ fn subject2_walks_a_full_cycle() {
     );
     let m = &outcome.strides[0];
     let step = prepared.targets.step_length_m;
-    // Measured 0.711 m (left) and 0.711 m (right, SS1) against 0.710 m.
+    // Measured 0.706 m (left) and 0.705 m (right, SS1) against 0.710 m (stop 26's default;
+    // 0.711 and 0.711 before).
     assert!(
         (m.step_length_right_m - step).abs() <= 0.02 * step,
         "SS1 step {} vs {step}",

@@ -176,7 +176,7 @@ pub struct MpcSettings {
     pub screen_qp_rows: bool,
     /// Which interior point solves the SQP's QP subproblems: `"dense_interior_point"`
     /// (default since stop 26; `solver::ipm`: the elastic slacks eliminated row by row, one
-    /// n×n Cholesky per iteration; the same QP and tolerances, cycles 4–7× faster) or
+    /// n×n Cholesky per iteration; the same QP and tolerances, cycles 3.6–6.9× faster) or
     /// `"clarabel"` (the faithful preset's and the default up to stop 25; measured in
     /// docs/mpc.md).
     #[serde(default)]

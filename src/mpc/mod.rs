@@ -7,7 +7,7 @@
 //!    pinned where the plant's contact points are, and the plant state is projected onto it;
 //! 2. the step's NLP ([`problem::MpcProblem`]: the active basis coefficients and the end time
 //!    as decision variables, prediction by [`rollout`] with exact sensitivities) is solved by
-//!    SQP ([`crate::solver`]; its QPs by Clarabel, or by the dense interior point with
+//!    SQP ([`crate::solver`]; its QPs by the dense interior point, or by Clarabel with
 //!    `mpc.qp_method`), warm-started from the current plan, with caps on
 //!    iterations and wall time;
 //! 3. a converged solve replaces the plan; a solve that did not converge is never applied and
@@ -1738,6 +1738,32 @@ mod tests {
             );
             config.mpc.trust_radius_min = 1e-8;
             assert_eq!(sqp_settings(&config, 8).trust_radius_min, 1e-8);
+        }
+    }
+
+    /// The steering rule and the QP solver reach the SQP settings of every step: the default
+    /// preset's are the fraction rule and the dense interior point (stop 26), the faithful
+    /// one keeps N&W's exact rule, Clarabel and the heel aimed at the ground.
+    #[test]
+    fn the_steering_rule_and_the_qp_method_reach_the_solver() {
+        use crate::solver::QpMethod;
+        let default = MpcConfig::default_preset();
+        assert!(!default.mpc.exact_feasibility_steering);
+        assert_eq!(default.mpc.qp_method, QpMethod::DenseInteriorPoint);
+        assert_eq!(default.constraints.heel_strike_depth_m, 0.004);
+        let faithful = MpcConfig::faithful_preset();
+        assert!(faithful.mpc.exact_feasibility_steering);
+        assert_eq!(faithful.mpc.qp_method, QpMethod::Clarabel);
+        assert_eq!(faithful.constraints.heel_strike_depth_m, 0.0);
+        for mut config in [default, faithful] {
+            for exact in [false, true] {
+                config.mpc.exact_feasibility_steering = exact;
+                assert_eq!(sqp_settings(&config, 8).exact_feasibility_steering, exact);
+            }
+            for method in [QpMethod::Clarabel, QpMethod::DenseInteriorPoint] {
+                config.mpc.qp_method = method;
+                assert_eq!(sqp_settings(&config, 8).qp.method, method);
+            }
         }
     }
 }

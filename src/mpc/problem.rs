@@ -17,7 +17,8 @@
 //! with a Gauss–Newton Hessian (the exact Hessian of each term in its residual, which is
 //! convex, times the residuals' Jacobians). Constraints:
 //!
-//! * end of period: single support, the swing heel on the ground at T (heel strike), and
+//! * end of period: single support, the swing heel at T `constraints.heel_strike_depth_m`
+//!   below the ground (heel strike; the plant's strike comes as it crosses the ground), and
 //!   optionally the step length; double support, the lag foot's vertical force zero at T
 //!   (toe-off), and under the second rule the lead toe on the ground;
 //! * heel-off: the rolling foot's heel force zero at t_ho, and t_ho before T;
@@ -153,7 +154,8 @@ pub fn next_segment(topology: Topology) -> Option<(Switch, Topology)> {
 pub struct TerminalDiagnostics {
     /// Swing heel x − stance heel x at the planned heel strike (m).
     pub step_length_m: f64,
-    /// Swing heel height above the ground there (m).
+    /// Swing heel height above the ground there (m): −`constraints.heel_strike_depth_m` when
+    /// the plan meets its heel-strike row.
     pub heel_height_m: f64,
     /// Singular values (largest, smallest) of ∂(step length, heel height)/∂z with z scaled by
     /// the solver's variable scaling: how well the decision vector can move the end.
