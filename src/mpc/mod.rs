@@ -1413,6 +1413,26 @@ mod tests {
         run::prepare(Inputs::new(subject, condition, config, 1)).expect("inputs resolve")
     }
 
+    /// The first step's NLP of `controller` at `at`, evaluated (values only) at its initial
+    /// point: the evaluation and the prediction's end state.
+    fn first_step_values(
+        controller: &mut PeriodController,
+        config: &MpcConfig,
+        at: &PlantState,
+    ) -> (crate::solver::NlpEval, crate::internal::State) {
+        use crate::solver::{EvalLevel, Nlp, NlpEval};
+        let (setup, law, x0, active) = controller.first_step_parts(at);
+        let mut problem =
+            MpcProblem::new(&setup, config, &controller.internal, &law, at.t, x0, active);
+        let z = problem.initial_point();
+        let mut out = NlpEval::new(problem.dims());
+        problem
+            .evaluate(&z, EvalLevel::Values, &mut out)
+            .expect("the point evaluates");
+        let end = *problem.rollout.states.last().expect("a prediction");
+        (out, end)
+    }
+
     /// The prediction's sensitivities over the live prefix of columns (`rollout::Scratch`)
     /// equal those with every column carried from the start, entry for entry (compared with
     /// `==`, so +0.0 and −0.0 count as equal), in the NLP's gradient, Gauss–Newton Hessian
@@ -1478,7 +1498,6 @@ mod tests {
     /// double support, nothing changes.
     #[test]
     fn the_first_stride_state_target_charges_the_end_state_distance() {
-        use crate::solver::{EvalLevel, Nlp, NlpEval};
         let mut config = MpcConfig::default_preset();
         config.costs.single_support.first_stride_state = 1e3;
         config.costs.single_support.first_stride_velocity_scale = 0.01;
@@ -1491,22 +1510,7 @@ mod tests {
         let objective_and_end = |period: usize, at: &PlantState, event: Option<[f64; 2 * NQ]>| {
             let mut controller = prepared.period_controller(period, at);
             controller.set_first_stride_event(event);
-            let (setup, law, x0, active) = controller.first_step_parts(at);
-            let mut problem = MpcProblem::new(
-                &setup,
-                &prepared.inputs.config,
-                &controller.internal,
-                &law,
-                at.t,
-                x0,
-                active,
-            );
-            let z = problem.initial_point();
-            let mut out = NlpEval::new(problem.dims());
-            problem
-                .evaluate(&z, EvalLevel::Values, &mut out)
-                .expect("the point evaluates");
-            let end = *problem.rollout.states.last().expect("a prediction");
+            let (out, end) = first_step_values(&mut controller, &prepared.inputs.config, at);
             (out.objective, end)
         };
         let (without, end) = objective_and_end(1, &state, None);
@@ -1534,7 +1538,6 @@ mod tests {
     /// no objective and no prediction; double support has no such row.
     #[test]
     fn the_heel_strike_depth_lowers_the_heel_strike_row_only() {
-        use crate::solver::{EvalLevel, Nlp, NlpEval};
         let evaluate = |depth: f64, period: usize| {
             let mut config = MpcConfig::default_preset();
             config.constraints.heel_strike_depth_m = depth;
@@ -1545,22 +1548,7 @@ mod tests {
                 prepared.initial.clone()
             };
             let mut controller = prepared.period_controller(period, &state);
-            let (setup, law, x0, active) = controller.first_step_parts(&state);
-            let mut problem = MpcProblem::new(
-                &setup,
-                &prepared.inputs.config,
-                &controller.internal,
-                &law,
-                state.t,
-                x0,
-                active,
-            );
-            let z = problem.initial_point();
-            let mut out = NlpEval::new(problem.dims());
-            problem
-                .evaluate(&z, EvalLevel::Values, &mut out)
-                .expect("the point evaluates");
-            out
+            first_step_values(&mut controller, &prepared.inputs.config, &state).0
         };
         let (level, lowered) = (evaluate(0.0, 1), evaluate(0.004, 1));
         assert_eq!(level.objective, lowered.objective);
