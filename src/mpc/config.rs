@@ -727,18 +727,17 @@ impl MpcConfig {
             if error.kind != InputErrorKind::OutOfRange {
                 return error;
             }
-            if whole_number_range(&field).is_some() {
-                let mut error = error.allowed(whole_number_allowed(&field));
-                error.detail = None;
-                return error;
-            }
-            match Self::default_preset()
-                .decimal_ranges()
-                .into_iter()
-                .find(|range| *range.0 == *field)
-            {
-                Some((_, _, lowest, highest, unit)) => {
-                    let mut error = error.allowed(format_range(lowest, highest, unit));
+            let allowed = match whole_number_range(&field) {
+                Some(_) => Some(whole_number_allowed(&field)),
+                None => Self::default_preset()
+                    .decimal_ranges()
+                    .into_iter()
+                    .find(|range| *range.0 == *field)
+                    .map(|(_, _, lowest, highest, unit)| format_range(lowest, highest, unit)),
+            };
+            match allowed {
+                Some(allowed) => {
+                    let mut error = error.allowed(allowed);
                     error.detail = None;
                     error
                 }

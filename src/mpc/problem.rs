@@ -1513,10 +1513,14 @@ impl<'a> MpcProblem<'a> {
             r
         };
         match spec {
-            RowSpec::HeightAt { node, point } => {
+            RowSpec::HeightAt { node, point } | RowSpec::HeelStrikeHeight { node, point } => {
+                let depth = match spec {
+                    RowSpec::HeelStrikeHeight { .. } => c.heel_strike_depth_m,
+                    _ => 0.0,
+                };
                 let (p, j) = points(*node);
                 Row {
-                    value: p[*point][1] - setup.ground_y,
+                    value: p[*point][1] - setup.ground_y + depth,
                     gradient: self.row_gradient(*node, &j[2 * point + 1], derivatives),
                 }
             }
@@ -1585,19 +1589,6 @@ impl<'a> MpcProblem<'a> {
                     }
                 }
                 Row { value, gradient: g }
-            }
-            RowSpec::HeelStrikeHeight { node, point } => {
-                let mut row = self.raw_row(
-                    &RowSpec::HeightAt {
-                        node: *node,
-                        point: *point,
-                    },
-                    end_time,
-                    derivatives,
-                    cache,
-                );
-                row.value += c.heel_strike_depth_m;
-                row
             }
             RowSpec::ToeDownHeight { node, point } => self
                 .raw_row(
