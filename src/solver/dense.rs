@@ -57,6 +57,163 @@ pub(crate) fn row_dots(matrix: &[f64], n: usize, v: &[f64], out: &mut [f64]) {
     }
 }
 
+/// The non-zero pattern of a row of length n ≤ 256 in blocks of [`GRAM_BLOCK`] columns: bit b
+/// of word b / 64 is set when one of columns GRAM_BLOCK·b .. GRAM_BLOCK·(b + 1) is non-zero.
+pub(crate) type BlockPattern = [u64; 1];
+
+/// Width of the blocks of [`weighted_gram_add`] and [`BlockPattern`].
+pub(crate) const GRAM_BLOCK: usize = 4;
+
+/// The [`BlockPattern`] of `row`.
+pub(crate) fn block_pattern(row: &[f64]) -> BlockPattern {
+    let mut pattern = [0u64; 1];
+    for (b, block) in row.chunks(GRAM_BLOCK).enumerate() {
+        if block.iter().any(|&v| v != 0.0) {
+            pattern[b / 64] |= 1 << (b % 64);
+        }
+    }
+    pattern
+}
+
+fn has_block(pattern: &BlockPattern, b: usize) -> bool {
+    pattern[b / 64] >> (b % 64) & 1 == 1
+}
+
+/// `M += Σₖ (wₖ aₖ) aₖᵀ` on the lower triangle of the row-major n×n `m`, where aₖ is row k of
+/// the row-major `rows × n` matrix `a`, `scaled` holds the rows wₖ aₖ (same layout) and
+/// `patterns` the rows' [`BlockPattern`]s (n ≤ 64·GRAM_BLOCK).
+///
+/// Each entry adds its terms in the order of k, one product (wₖ aₖᵢ)·aₖⱼ at a time, so the
+/// result is the same to the bit as the row-by-row rank-one updates `M[i][j] += (wₖ aₖᵢ)·aₖⱼ`
+/// (up to the sign of a zero entry: products with a zero factor may be added or skipped).
+/// The entries are computed in blocks of GRAM_BLOCK × GRAM_BLOCK held in registers while k
+/// runs, which reads M once instead of once per row, and a row whose block of aᵢ or of aⱼ
+/// is zero is skipped; with AVX2 (detected at run time) the same operations run four lanes
+/// wide (no fused multiply-add, so the bits do not change).
+pub(crate) fn weighted_gram_add(
+    m: &mut [f64],
+    n: usize,
+    a: &[f64],
+    scaled: &[f64],
+    patterns: &[BlockPattern],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        unsafe { weighted_gram_add_avx2(m, n, a, scaled, patterns) };
+        return;
+    }
+    weighted_gram_add_body(m, n, a, scaled, patterns);
+}
+
+/// [`weighted_gram_add_body`] with the blocks' row updates in AVX2 registers (a product, then
+/// a sum: the same two roundings per term as the portable code).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn weighted_gram_add_avx2(
+    m: &mut [f64],
+    n: usize,
+    a: &[f64],
+    scaled: &[f64],
+    patterns: &[BlockPattern],
+) {
+    use std::arch::x86_64::{
+        __m256d, _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd,
+    };
+    const W: usize = GRAM_BLOCK;
+    let rows = patterns.len();
+    let a = &a[..rows * n];
+    let scaled = &scaled[..rows * n];
+    let full = n / W * W;
+    let mut lanes = [0.0; W];
+    for i0 in (0..full).step_by(W) {
+        for j0 in (0..=i0).step_by(W) {
+            // SAFETY (every load and store below): the four entries from the offset lie in
+            // one row of `m`, `a` or `scaled` (j0 + W ≤ n, i0 + W ≤ n), as the slice
+            // indexing of the portable code checks.
+            let mut acc: [__m256d; W] = std::array::from_fn(|r| unsafe {
+                _mm256_loadu_pd(m[(i0 + r) * n + j0..(i0 + r) * n + j0 + W].as_ptr())
+            });
+            let rows = a.chunks_exact(n).zip(scaled.chunks_exact(n)).zip(patterns);
+            for ((a_row, s_row), pattern) in rows {
+                if !(has_block(pattern, i0 / W) && has_block(pattern, j0 / W)) {
+                    continue;
+                }
+                let aj = unsafe { _mm256_loadu_pd(a_row[j0..j0 + W].as_ptr()) };
+                let si = &s_row[i0..i0 + W];
+                for r in 0..W {
+                    acc[r] = _mm256_add_pd(acc[r], _mm256_mul_pd(_mm256_set1_pd(si[r]), aj));
+                }
+            }
+            for (r, acc_row) in acc.iter().enumerate() {
+                unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), *acc_row) };
+                // Only the lower triangle: in a diagonal block, columns j ≤ i.
+                let width = if j0 == i0 { r + 1 } else { W };
+                m[(i0 + r) * n + j0..(i0 + r) * n + j0 + width].copy_from_slice(&lanes[..width]);
+            }
+        }
+    }
+    remainder_rows(m, n, a, scaled, full);
+}
+
+#[inline(always)]
+fn weighted_gram_add_body(
+    m: &mut [f64],
+    n: usize,
+    a: &[f64],
+    scaled: &[f64],
+    patterns: &[BlockPattern],
+) {
+    const W: usize = GRAM_BLOCK;
+    let rows = patterns.len();
+    let a = &a[..rows * n];
+    let scaled = &scaled[..rows * n];
+    let full = n / W * W;
+    for i0 in (0..full).step_by(W) {
+        for j0 in (0..=i0).step_by(W) {
+            let mut acc = [[0.0; W]; W];
+            for (r, acc_row) in acc.iter_mut().enumerate() {
+                acc_row.copy_from_slice(&m[(i0 + r) * n + j0..(i0 + r) * n + j0 + W]);
+            }
+            let rows = a.chunks_exact(n).zip(scaled.chunks_exact(n)).zip(patterns);
+            for ((a_row, s_row), pattern) in rows {
+                if !(has_block(pattern, i0 / W) && has_block(pattern, j0 / W)) {
+                    continue;
+                }
+                let aj = &a_row[j0..j0 + W];
+                let si = &s_row[i0..i0 + W];
+                for r in 0..W {
+                    for c in 0..W {
+                        acc[r][c] += si[r] * aj[c];
+                    }
+                }
+            }
+            for (r, acc_row) in acc.iter().enumerate() {
+                // Only the lower triangle: in a diagonal block, columns j ≤ i.
+                let width = if j0 == i0 { r + 1 } else { W };
+                m[(i0 + r) * n + j0..(i0 + r) * n + j0 + width].copy_from_slice(&acc_row[..width]);
+            }
+        }
+    }
+    remainder_rows(m, n, a, scaled, full);
+}
+
+/// The rows `full..n` of [`weighted_gram_add`], entry by entry.
+#[inline(always)]
+fn remainder_rows(m: &mut [f64], n: usize, a: &[f64], scaled: &[f64], full: usize) {
+    for i in full..n {
+        for j in 0..=i {
+            let mut sum = m[i * n + j];
+            for (a_row, s_row) in a.chunks_exact(n).zip(scaled.chunks_exact(n)) {
+                if s_row[i] != 0.0 {
+                    sum += s_row[i] * a_row[j];
+                }
+            }
+            m[i * n + j] = sum;
+        }
+    }
+}
+
 /// dᵀ H d for a row-major n×n matrix H.
 pub(crate) fn quadratic_form(h: &[f64], n: usize, d: &[f64]) -> f64 {
     (0..n).map(|i| d[i] * dot(&h[i * n..(i + 1) * n], d)).sum()
@@ -201,6 +358,61 @@ mod tests {
             for (k, value) in out.iter().enumerate() {
                 let want = dot(&matrix[k * n..(k + 1) * n], &v);
                 assert_eq!(value.to_bits(), want.to_bits(), "row {k} of {rows}");
+            }
+        }
+    }
+
+    /// The blocked weighted Gram update gives the row-by-row rank-one updates to the bit, on
+    /// both code paths (AVX2 where the CPU has it, and the portable one), for every size
+    /// around the block width and with zero blocks, zero rows and zero weights.
+    #[test]
+    fn weighted_gram_blocks_match_the_rank_one_updates() {
+        let mut uniform = seeded_uniform(17);
+        for n in 1..=13 {
+            for rows in [0, 1, 5, 12] {
+                let mut a: Vec<f64> = (0..rows * n).map(|_| uniform()).collect();
+                let weights: Vec<f64> = (0..rows)
+                    .map(|k| if k == 3 { 0.0 } else { uniform() + 0.5 })
+                    .collect();
+                if rows > 1 {
+                    a[n..2 * n].fill(0.0);
+                }
+                for k in (0..rows).step_by(2) {
+                    // A zero block of columns (the row's pattern skips it).
+                    let start = (k % n / GRAM_BLOCK) * GRAM_BLOCK;
+                    a[k * n + start..k * n + (start + GRAM_BLOCK).min(n)].fill(0.0);
+                }
+                let scaled: Vec<f64> = (0..rows * n).map(|e| weights[e / n] * a[e]).collect();
+                let patterns: Vec<BlockPattern> = a.chunks_exact(n).map(block_pattern).collect();
+                let start: Vec<f64> = (0..n * n).map(|_| uniform()).collect();
+                let mut reference = start.clone();
+                for k in 0..rows {
+                    for i in 0..n {
+                        let wi = scaled[k * n + i];
+                        if wi == 0.0 {
+                            continue;
+                        }
+                        for j in 0..=i {
+                            reference[i * n + j] += wi * a[k * n + j];
+                        }
+                    }
+                }
+                let mut portable = start.clone();
+                weighted_gram_add_body(&mut portable, n, &a, &scaled, &patterns);
+                let mut dispatched = start.clone();
+                weighted_gram_add(&mut dispatched, n, &a, &scaled, &patterns);
+                for i in 0..n {
+                    for j in 0..n {
+                        let e = i * n + j;
+                        for (path, got) in [("portable", &portable), ("dispatched", &dispatched)] {
+                            assert_eq!(
+                                got[e].to_bits(),
+                                reference[e].to_bits(),
+                                "{path}: n {n}, rows {rows}, entry ({i}, {j})"
+                            );
+                        }
+                    }
+                }
             }
         }
     }

@@ -58,7 +58,9 @@
 //!
 //! Nothing is allocated after [`DenseIpm::new`].
 
-use super::dense::{cholesky_in_place, dot, row_dots};
+use super::dense::{
+    BlockPattern, GRAM_BLOCK, block_pattern, cholesky_in_place, dot, row_dots, weighted_gram_add,
+};
 use std::time::Instant;
 
 /// How a dense interior-point solve ended.
@@ -164,6 +166,10 @@ pub(crate) struct DenseIpm {
     max_rows: usize,
     /// Elastic rows' A (row-major, m × n) and b.
     a: Vec<f64>,
+    /// The rows of A scaled by their weights D (the reduced matrix's factors).
+    weighted_rows: Vec<f64>,
+    /// The rows' non-zero patterns (for [`weighted_gram_add`]).
+    row_patterns: Vec<BlockPattern>,
     b: Vec<f64>,
     /// H (row-major n×n, full) and g.
     h: Vec<f64>,
@@ -258,11 +264,18 @@ impl DenseIpm {
     /// Buffers for n variables, m_e equalities and m_i inequalities.
     pub(crate) fn new(n: usize, equalities: usize, inequalities: usize) -> Self {
         let rows = 2 * equalities + inequalities;
+        assert!(
+            n <= 64 * GRAM_BLOCK,
+            "the dense interior point takes at most {} variables",
+            64 * GRAM_BLOCK
+        );
         let v = |len: usize| vec![0.0; len];
         Self {
             n,
             max_rows: rows,
             a: v(rows * n),
+            weighted_rows: v(rows * n),
+            row_patterns: vec![[0; 1]; rows],
             b: v(rows),
             h: v(n * n),
             g: v(n),
@@ -548,6 +561,12 @@ impl DenseIpm {
             self.a[row * n..(row + 1) * n].copy_from_slice(&data.jac_ineq[r * n..(r + 1) * n]);
             self.b[row] = data.c_ineq[r];
         }
+        for (pattern, row) in self.row_patterns[..rows]
+            .iter_mut()
+            .zip(self.a.chunks_exact(n))
+        {
+            *pattern = block_pattern(row);
+        }
         match data.hessian_upper {
             Some(upper) => {
                 for j in 0..n {
@@ -687,17 +706,17 @@ impl DenseIpm {
             let weight = d1 * (eps + d2) / s;
             self.row_weight[k] = weight;
             let row = &self.a[k * n..(k + 1) * n];
-            for i in 0..n {
-                let wi = weight * row[i];
-                if wi == 0.0 {
-                    continue;
-                }
-                let dst = &mut reduced[i * n..i * n + i + 1];
-                for (mij, aj) in dst.iter_mut().zip(&row[..=i]) {
-                    *mij += wi * aj;
-                }
+            for (scaled, a) in self.weighted_rows[k * n..(k + 1) * n].iter_mut().zip(row) {
+                *scaled = weight * a;
             }
         }
+        weighted_gram_add(
+            reduced,
+            n,
+            &self.a,
+            &self.weighted_rows,
+            &self.row_patterns[..m],
+        );
         // A fixed variable's row and column: Δd_j = 0.
         for j in (0..n).filter(|&j| self.fixed[j]) {
             reduced[j * n..j * n + j].fill(0.0);
