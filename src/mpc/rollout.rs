@@ -406,13 +406,11 @@ impl Rollout {
                         // (Row by row, so that the inner loops run along contiguous columns;
                         // each entry still sums its terms in the order of i.)
                         for jn in 0..NJ {
-                            let v_row = &mut v[jn * nz..jn * nz + live];
-                            v_row.fill(0.0);
-                            for (i, d) in torque.dtau_dx[jn].iter().enumerate() {
-                                if *d != 0.0 {
-                                    add_scaled(v_row, *d, &dxs[i * nz..i * nz + live]);
-                                }
-                            }
+                            combine_rows(
+                                &mut v[jn * nz..jn * nz + live],
+                                &[Terms::skipping_zeros(&torque.dtau_dx[jn], dxs)],
+                                nz,
+                            );
                             let rate = torque.dtau_dt[jn];
                             if rate != 0.0 {
                                 for &(p, a) in dts_work {
@@ -436,18 +434,14 @@ impl Rollout {
                                 .copy_from_slice(&dxs[(NQ + i) * nz..(NQ + i) * nz + live]);
                         }
                         for i in NQ..NX {
-                            let row = &mut dk[i * nz..i * nz + live];
-                            row.fill(0.0);
-                            for (m, a) in eval.dxdot_dx[i].iter().enumerate() {
-                                if *a != 0.0 {
-                                    add_scaled(row, *a, &dxs[m * nz..m * nz + live]);
-                                }
-                            }
-                            for (jn, b) in eval.dxdot_dtau[i].iter().enumerate() {
-                                if *b != 0.0 {
-                                    add_scaled(row, *b, &v[jn * nz..jn * nz + live]);
-                                }
-                            }
+                            combine_rows(
+                                &mut dk[i * nz..i * nz + live],
+                                &[
+                                    Terms::skipping_zeros(&eval.dxdot_dx[i], dxs),
+                                    Terms::skipping_zeros(&eval.dxdot_dtau[i], v),
+                                ],
+                                nz,
+                            );
                         }
                         if s == 0 {
                             // Node outputs: torque and λ sensitivities.
@@ -457,18 +451,14 @@ impl Rollout {
                                 &mut self.dtorques[node * NJ * nz..(node + 1) * NJ * nz],
                             );
                             for r in 0..MC {
-                                let dl_row = &mut dl[r * nz..r * nz + live];
-                                dl_row.fill(0.0);
-                                for i in 0..NX {
-                                    let d = eval.dlambda_dx[r][i];
-                                    if d != 0.0 {
-                                        add_scaled(dl_row, d, &dxs[i * nz..i * nz + live]);
-                                    }
-                                }
-                                for jn in 0..NJ {
-                                    let b = eval.dlambda_dtau[r][jn];
-                                    add_scaled(dl_row, b, &v[jn * nz..jn * nz + live]);
-                                }
+                                combine_rows(
+                                    &mut dl[r * nz..r * nz + live],
+                                    &[
+                                        Terms::skipping_zeros(&eval.dlambda_dx[r], dxs),
+                                        Terms::every(&eval.dlambda_dtau[r], v),
+                                    ],
+                                    nz,
+                                );
                             }
                             scatter_rows(
                                 dl,
@@ -542,10 +532,123 @@ impl Scratch {
     }
 }
 
-/// dst += a·src, entry by entry (the recursion's row update).
-fn add_scaled(dst: &mut [f64], a: f64, src: &[f64]) {
-    for (value, x) in dst.iter_mut().zip(src) {
-        *value += a * x;
+/// One sum Σₘ cₘ·(row m of `sources`) of [`combine_rows`].
+struct Terms<'a> {
+    coefficients: &'a [f64],
+    /// Row m starts at m·stride.
+    sources: &'a [f64],
+    /// Leave out the terms whose coefficient is zero (as the recursion always has, except
+    /// for the contact forces' torque terms).
+    skip_zeros: bool,
+}
+
+impl<'a> Terms<'a> {
+    fn skipping_zeros(coefficients: &'a [f64], sources: &'a [f64]) -> Self {
+        Self {
+            coefficients,
+            sources,
+            skip_zeros: true,
+        }
+    }
+
+    fn every(coefficients: &'a [f64], sources: &'a [f64]) -> Self {
+        Self {
+            coefficients,
+            sources,
+            skip_zeros: false,
+        }
+    }
+
+    fn includes(&self, coefficient: f64) -> bool {
+        !self.skip_zeros || coefficient != 0.0
+    }
+}
+
+/// Most terms of one [`combine_rows`] call (a state row and a torque row).
+const MAX_TERMS: usize = NX + NJ;
+
+/// The recursion's row update `dst = Σ over the term sets, Σₘ cₘ·sources[m·stride ..][..len]`
+/// (len = dst.len()): each entry starts from 0.0 and adds its products one at a time, in the
+/// order of the sets and of m, as a sequence of `dst += c·row` passes would. The columns are
+/// taken four at a time with the partial sums held in registers (AVX2, detected at run time,
+/// or the portable code; no fused multiply-add, so the bits are the same on either path).
+fn combine_rows(dst: &mut [f64], sets: &[Terms], stride: usize) {
+    let len = dst.len();
+    // The included terms, each with its source row cut to `len` entries.
+    let mut coefficients = [0.0; MAX_TERMS];
+    let mut rows: [&[f64]; MAX_TERMS] = [&[]; MAX_TERMS];
+    let mut count = 0;
+    for set in sets {
+        for (m, &c) in set.coefficients.iter().enumerate() {
+            if set.includes(c) {
+                coefficients[count] = c;
+                rows[count] = &set.sources[m * stride..m * stride + len];
+                count += 1;
+            }
+        }
+    }
+    let (coefficients, rows) = (&coefficients[..count], &rows[..count]);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        unsafe { combine_rows_avx2(dst, coefficients, rows) };
+        return;
+    }
+    combine_rows_portable(dst, coefficients, rows);
+}
+
+/// Columns of [`combine_rows`] taken together.
+const LANES: usize = 4;
+
+/// `dst[col] = Σₜ coefficients[t]·rows[t][col]`, from 0.0 in the order of t; every row holds
+/// `dst.len()` entries.
+fn combine_rows_portable(dst: &mut [f64], coefficients: &[f64], rows: &[&[f64]]) {
+    let whole = dst.len() / LANES * LANES;
+    for c0 in (0..whole).step_by(LANES) {
+        let mut acc = [0.0; LANES];
+        for (&c, row) in coefficients.iter().zip(rows) {
+            for (total, x) in acc.iter_mut().zip(&row[c0..c0 + LANES]) {
+                *total += c * x;
+            }
+        }
+        dst[c0..c0 + LANES].copy_from_slice(&acc);
+    }
+    combine_remainder(dst, coefficients, rows, whole);
+}
+
+/// [`combine_rows_portable`] four lanes wide.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn combine_rows_avx2(dst: &mut [f64], coefficients: &[f64], rows: &[&[f64]]) {
+    use std::arch::x86_64::{
+        _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd,
+        _mm256_storeu_pd,
+    };
+    let len = dst.len();
+    assert!(rows.iter().all(|row| row.len() == len));
+    let whole = len / LANES * LANES;
+    for c0 in (0..whole).step_by(LANES) {
+        let mut acc = _mm256_setzero_pd();
+        for (&c, row) in coefficients.iter().zip(rows) {
+            // SAFETY: c0 + LANES ≤ len = row.len() (asserted above).
+            let x = unsafe { _mm256_loadu_pd(row.as_ptr().add(c0)) };
+            acc = _mm256_add_pd(acc, _mm256_mul_pd(_mm256_set1_pd(c), x));
+        }
+        // SAFETY: c0 + LANES ≤ len = dst.len().
+        unsafe { _mm256_storeu_pd(dst.as_mut_ptr().add(c0), acc) };
+    }
+    combine_remainder(dst, coefficients, rows, whole);
+}
+
+/// The columns `from..` of [`combine_rows`], one at a time.
+#[inline(always)]
+fn combine_remainder(dst: &mut [f64], coefficients: &[f64], rows: &[&[f64]], from: usize) {
+    for (col, value) in dst.iter_mut().enumerate().skip(from) {
+        let mut total = 0.0;
+        for (&c, row) in coefficients.iter().zip(rows) {
+            total += c * row[col];
+        }
+        *value = total;
     }
 }
 
@@ -556,6 +659,88 @@ fn scatter_rows(from: &[f64], order: &[usize], to: &mut [f64]) {
     for (to_row, from_row) in to.chunks_exact_mut(nz).zip(from.chunks_exact(nz)) {
         for (&c, &value) in order.iter().zip(from_row) {
             to_row[c] = value;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `combine_rows` gives the passes `dst += c·row` (from 0.0, zero coefficients skipped
+    /// where the set says so) to the bit, on the dispatched path and the portable one, for
+    /// every length around the lane width.
+    #[test]
+    fn combined_rows_match_the_row_by_row_passes() {
+        let mut seed = 3u64;
+        let mut uniform = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let stride = 11;
+        let states: Vec<f64> = (0..NX * stride).map(|_| uniform()).collect();
+        let torques: Vec<f64> = (0..NJ * stride).map(|_| uniform()).collect();
+        let mut by_state: Vec<f64> = (0..NX).map(|_| uniform()).collect();
+        let mut by_torque: Vec<f64> = (0..NJ).map(|_| uniform()).collect();
+        by_state[2] = 0.0;
+        by_state[7] = -0.0;
+        by_torque[1] = 0.0;
+        for skip_torque_zeros in [true, false] {
+            for len in 0..=stride {
+                let mut reference = vec![0.0; len];
+                let passes = [
+                    (&by_state, &states, true),
+                    (&by_torque, &torques, skip_torque_zeros),
+                ];
+                for (coefficients, sources, skip) in passes {
+                    for (m, &c) in coefficients.iter().enumerate() {
+                        if skip && c == 0.0 {
+                            continue;
+                        }
+                        for (value, x) in reference.iter_mut().zip(&sources[m * stride..]) {
+                            *value += c * x;
+                        }
+                    }
+                }
+                let torque_terms = if skip_torque_zeros {
+                    Terms::skipping_zeros(&by_torque, &torques)
+                } else {
+                    Terms::every(&by_torque, &torques)
+                };
+                let sets = [Terms::skipping_zeros(&by_state, &states), torque_terms];
+                let mut dispatched = vec![f64::NAN; len];
+                combine_rows(&mut dispatched, &sets, stride);
+                let coefficients: Vec<f64> = [(&by_state, true), (&by_torque, skip_torque_zeros)]
+                    .iter()
+                    .flat_map(|(c, skip)| c.iter().filter(move |v| !skip || **v != 0.0))
+                    .copied()
+                    .collect();
+                let rows: Vec<&[f64]> = [
+                    (&by_state, &states, true),
+                    (&by_torque, &torques, skip_torque_zeros),
+                ]
+                .into_iter()
+                .flat_map(|(c, sources, skip)| {
+                    c.iter()
+                        .enumerate()
+                        .filter(move |(_, v)| !skip || **v != 0.0)
+                        .map(move |(m, _)| &sources[m * stride..m * stride + len])
+                })
+                .collect();
+                let mut portable = vec![f64::NAN; len];
+                combine_rows_portable(&mut portable, &coefficients, &rows);
+                for col in 0..len {
+                    for (path, got) in [("dispatched", &dispatched), ("portable", &portable)] {
+                        assert_eq!(
+                            got[col].to_bits(),
+                            reference[col].to_bits(),
+                            "{path}: length {len}, column {col}, skip {skip_torque_zeros}"
+                        );
+                    }
+                }
+            }
         }
     }
 }
