@@ -515,6 +515,18 @@ impl InternalModel {
         let mut factor = None;
         for _ in 0..12 {
             let (phi, jac, _) = self.constraints(&q, &[0.0; NQ]);
+            let mut rhs = SVector::<f64, N>::zeros();
+            for i in 0..NQ {
+                rhs[i] = -(q[i] - q0[i] + (0..nc).map(|r| jac[r][i] * mu[r]).sum::<f64>());
+            }
+            for r in 0..nc {
+                rhs[NQ + r] = -(phi[r] - self.anchors[r]);
+            }
+            let residual = rhs.amax();
+            if residual < 1e-13 && dx.is_none() {
+                // Converged, and no sensitivity asks for the factor at q⁺.
+                break;
+            }
             let trig = eom::Trig::new(&q);
             let (mut dvel, mut djtf) = ([[0.0; NQ]; 8], [[0.0; NQ]; NQ]);
             eom::contact_point_derivatives(
@@ -525,13 +537,6 @@ impl InternalModel {
                 &mut dvel,
                 &mut djtf,
             );
-            let mut rhs = SVector::<f64, N>::zeros();
-            for i in 0..NQ {
-                rhs[i] = -(q[i] - q0[i] + (0..nc).map(|r| jac[r][i] * mu[r]).sum::<f64>());
-            }
-            for r in 0..nc {
-                rhs[NQ + r] = -(phi[r] - self.anchors[r]);
-            }
             kkt.fill(0.0);
             for i in 0..NQ {
                 kkt[(i, i)] = 1.0;
@@ -543,7 +548,6 @@ impl InternalModel {
                     kkt[(NQ + r, i)] = jac[r][i];
                 }
             }
-            let residual = rhs.amax();
             let lu = kkt.lu();
             if residual < 1e-13 {
                 factor = Some(lu);
