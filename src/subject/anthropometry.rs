@@ -10,6 +10,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 use super::actuation::ActuationOverrides;
 use super::error::{InputError, InputErrorKind, SourceContext, check_range, format_range};
 use super::names::Side;
+use super::tomlpath::name_the_fields_range;
 
 // ---------------------------------------------------------------------------------------------
 // Values that may be "n/a"
@@ -460,7 +461,9 @@ pub(crate) fn parse_subject(file: &str, text: &str) -> Result<Subject, InputErro
         return Err(InputError::new(file, InputErrorKind::Empty));
     }
     let raw: SubjectFile = toml::from_str(text).map_err(|e| {
-        let error = ctx.toml_error(&e);
+        let error = name_the_fields_range(text, ctx.toml_error(&e), |retried| {
+            parse_subject(file, retried)
+        });
         match (
             error.kind,
             error.field.as_deref().and_then(missing_field_hint),

@@ -11,6 +11,7 @@ use super::actuation::{
 };
 use super::error::{InputError, InputErrorKind, SourceContext, check_range};
 use super::names::{Segment, SegmentKind, Side};
+use super::tomlpath::name_the_fields_range;
 
 /// A mass added to a segment (an orthosis part, a prosthesis, a load).
 ///
@@ -142,7 +143,11 @@ pub(crate) fn parse_condition(file: &str, text: &str) -> Result<Condition, Input
     if super::tomlpath::is_effectively_empty(text) {
         return Err(InputError::new(file, InputErrorKind::Empty));
     }
-    let raw: ConditionFile = toml::from_str(text).map_err(|e| ctx.toml_error(&e))?;
+    let raw: ConditionFile = toml::from_str(text).map_err(|e| {
+        name_the_fields_range(text, ctx.toml_error(&e), |retried| {
+            parse_condition(file, retried)
+        })
+    })?;
     let condition = Condition {
         measured_gait: raw.measured_gait.unwrap_or_else(|| raw.name.clone()),
         name: raw.name,

@@ -197,6 +197,93 @@ fn quoted_name(message: &str) -> Option<&str> {
     Some(&message[start..start + len])
 }
 
+/// The detail of an integer too long for TOML (see [`name_the_fields_range`]).
+const TOO_LONG_INTEGER_DETAIL: &str =
+    "a larger number is written as a decimal (1e20), then checked against the field's own range";
+
+/// An integer too long for TOML (the parser cannot store it) reported in the terms of its
+/// field: the text is read again with that integer written as a decimal (its digits and
+/// `.0`, the same number) and, for a whole-number field, as the extreme of its sign of each
+/// integer width in turn; if `parse` then rejects the same field as out of range, that error (the field's own
+/// allowed range, with the digits as written) replaces `error`. Any other outcome (a field
+/// without an upper bound, say) leaves `error` as it is. Each retry removes one too-long
+/// integer, so nested retries end.
+pub(crate) fn name_the_fields_range<T>(
+    text: &str,
+    error: InputError,
+    parse: impl Fn(&str) -> Result<T, InputError>,
+) -> InputError {
+    let too_long = error.kind == InputErrorKind::OutOfRange
+        && error.detail.as_deref() == Some(TOO_LONG_INTEGER_DETAIL);
+    let (Some(line), Some(digits), Some(field)) = (error.line, &error.value, &error.field) else {
+        return error;
+    };
+    if !too_long
+        || !digits
+            .chars()
+            .all(|c| c.is_ascii_digit() || c == '-' || c == '+')
+    {
+        return error;
+    }
+    // The same number as a decimal, then the extreme of its sign of each integer width a
+    // whole-number field may have (each width's out-of-range value is a type error).
+    let extremes: [i64; 4] = if digits.starts_with('-') {
+        [i64::MIN, i32::MIN.into(), i16::MIN.into(), i8::MIN.into()]
+    } else {
+        [i64::MAX, u32::MAX.into(), u16::MAX.into(), u8::MAX.into()]
+    };
+    let replacements =
+        std::iter::once(format!("{digits}.0")).chain(extremes.iter().map(i64::to_string));
+    for replacement in replacements {
+        let Some(retried) = replace_value_on_line(text, line, digits, &replacement) else {
+            return error;
+        };
+        match parse(&retried) {
+            Err(field_error)
+                if field_error.kind == InputErrorKind::OutOfRange
+                    && field_error.field.as_deref() == Some(&**field)
+                    && field_error.allowed.is_some() =>
+            {
+                return InputError {
+                    value: Some(digits.clone()),
+                    line: Some(line),
+                    ..field_error
+                };
+            }
+            // A whole-number field rejects the decimal: try the integer next.
+            Err(field_error)
+                if field_error.kind == InputErrorKind::WrongType
+                    && field_error.field.as_deref() == Some(&**field) => {}
+            _ => return error,
+        }
+    }
+    error
+}
+
+/// `text` with the first `written` after the `=` of line `line` (1-based) replaced by
+/// `replacement`, or `None` when that line holds no such value.
+fn replace_value_on_line(
+    text: &str,
+    line: usize,
+    written: &str,
+    replacement: &str,
+) -> Option<String> {
+    let before = line.checked_sub(1)?;
+    let start = text
+        .split_inclusive('\n')
+        .take(before)
+        .map(str::len)
+        .sum::<usize>();
+    let source_line = text[start..].split_inclusive('\n').next()?;
+    let eq = source_line.find('=')?;
+    let at = start + eq + source_line[eq..].find(written)?;
+    Some(format!(
+        "{}{replacement}{}",
+        &text[..at],
+        &text[at + written.len()..]
+    ))
+}
+
 /// Convert a TOML syntax or deserialisation error into an [`InputError`].
 pub(crate) fn convert_toml_error(ctx: &SourceContext, err: &toml::de::Error) -> InputError {
     let message = err.message().trim().to_string();
@@ -280,7 +367,7 @@ pub(crate) fn convert_toml_error(ctx: &SourceContext, err: &toml::de::Error) -> 
         let mut e = InputError::new(&ctx.file, InputErrorKind::OutOfRange)
             .line(line)
             .allowed(format!("of TOML integers {}..={}", i64::MIN, i64::MAX))
-            .detail("a larger number is written as a decimal (1e20), then checked against the field's own range");
+            .detail(TOO_LONG_INTEGER_DETAIL);
         if let Some(p) = path {
             e = e.field(p);
         }
