@@ -41,7 +41,13 @@ pub fn load_inputs(args: &SimulateArgs) -> Result<(Inputs, PathBuf), CliError> {
     let subject = gaitmpc::subject::load_subject(&args.subject)?;
     let condition = gaitmpc::subject::load_condition(&args.condition)?;
     let config = match &args.config {
-        Some(path) => MpcConfig::load(&path.to_string_lossy())?,
+        Some(path) => {
+            let (config, warnings) = MpcConfig::load_with_warnings(&path.to_string_lossy())?;
+            for warning in warnings {
+                eprintln!("warning: {warning}");
+            }
+            config
+        }
         None => MpcConfig::default_preset(),
     };
     let out = match &args.out {

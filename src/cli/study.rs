@@ -61,7 +61,13 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
         StudyArg::Strides => StudyKind::Strides,
     };
     let base = match &args.config {
-        Some(path) => MpcConfig::load(&path.to_string_lossy())?,
+        Some(path) => {
+            let (config, warnings) = MpcConfig::load_with_warnings(&path.to_string_lossy())?;
+            for warning in warnings {
+                eprintln!("warning: {warning}");
+            }
+            config
+        }
         None => MpcConfig::default_preset(),
     };
     let jobs = args.jobs.unwrap_or_else(|| {

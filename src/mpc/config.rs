@@ -530,6 +530,10 @@ pub struct Targets {
     pub upward_velocity_mps: Option<f64>,
 }
 
+/// The first line of a run folder's `config.toml` (the configuration the run resolved to;
+/// `run::config_toml` writes it).
+pub const RESOLVED_HEADER: &str = "# Resolved MPC configuration of this run";
+
 /// The complete MPC configuration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -810,6 +814,64 @@ impl MpcConfig {
     pub fn load(path: &str) -> Result<Self, InputError> {
         let text = crate::subject::read_text(path)?;
         Self::parse(path, &text)
+    }
+
+    /// Reads a configuration file, with a warning for each field that a run's resolved
+    /// configuration (see [`fields_left_to_defaults`](Self::fields_left_to_defaults)) leaves
+    /// to this version's defaults.
+    pub fn load_with_warnings(path: &str) -> Result<(Self, Vec<String>), InputError> {
+        let text = crate::subject::read_text(path)?;
+        let config = Self::parse(path, &text)?;
+        let missing = config.fields_left_to_defaults(&text);
+        let warnings = if missing.is_empty() {
+            Vec::new()
+        } else {
+            let fields: Vec<&str> = missing.iter().map(|(field, _)| field.as_str()).collect();
+            let defaults: Vec<String> = missing
+                .iter()
+                .map(|(field, value)| format!("{field} = {value}"))
+                .collect();
+            vec![format!(
+                "{path} is a run's resolved configuration written by an earlier version of \
+                 gait: it does not set {}, so this version's defaults apply ({}) and the run \
+                 it came from is not repeated exactly; set them in the file to choose",
+                fields.join(", "),
+                defaults.join(", ")
+            )]
+        };
+        Ok((config, warnings))
+    }
+
+    /// The fields that a run folder's `config.toml` (text beginning with
+    /// [`RESOLVED_HEADER`]) does not set although this version writes them into every run's
+    /// resolved configuration, as (field, the value it took): a file written
+    /// by an earlier version lacks the fields added since. Empty for any other text (a
+    /// configuration a user writes sets only what it changes).
+    pub fn fields_left_to_defaults(&self, text: &str) -> Vec<(String, String)> {
+        if !text.starts_with(RESOLVED_HEADER) {
+            return Vec::new();
+        }
+        let (Ok(written), Ok(resolved)) = (
+            toml::from_str::<toml::Table>(text),
+            toml::Table::try_from(self),
+        ) else {
+            return Vec::new();
+        };
+        let mut missing = Vec::new();
+        for (key, value) in &resolved {
+            match (value, written.get(key)) {
+                (toml::Value::Table(section), Some(toml::Value::Table(present))) => {
+                    for (field, value) in section {
+                        if !present.contains_key(field) {
+                            missing.push((format!("{key}.{field}"), value.to_string()));
+                        }
+                    }
+                }
+                (_, None) => missing.push((key.clone(), value.to_string())),
+                _ => {}
+            }
+        }
+        missing
     }
 
     /// The decimal fields as (field, value, lowest, highest, unit), in the order
@@ -1230,6 +1292,43 @@ mod tests {
         resolved.targets.upward_velocity_mps = Some(-0.0086);
         let text = toml::to_string(&resolved).unwrap();
         assert_eq!(MpcConfig::parse("config.toml", &text).unwrap(), resolved);
+    }
+
+    /// A run folder's `config.toml` written by an earlier version lacks the fields added
+    /// since: they are named with the values they take; a current one and a user's file
+    /// (no header) name none.
+    #[test]
+    fn a_resolved_configuration_names_the_fields_it_leaves_to_defaults() {
+        let config = MpcConfig::default_preset();
+        let body = toml::to_string(&config).unwrap();
+        let current = format!("{RESOLVED_HEADER} (subject s, condition c, 1 stride(s)).\n{body}");
+        let parsed = MpcConfig::parse("config.toml", &current).unwrap();
+        assert!(parsed.fields_left_to_defaults(&current).is_empty());
+        let earlier: String = current
+            .lines()
+            .filter(|line| {
+                !line.starts_with("exact_feasibility_steering")
+                    && !line.starts_with("heel_strike_depth_m")
+            })
+            .map(|line| format!("{line}\n"))
+            .collect();
+        let parsed = MpcConfig::parse("config.toml", &earlier).unwrap();
+        assert_eq!(
+            parsed.fields_left_to_defaults(&earlier),
+            [
+                (
+                    "constraints.heel_strike_depth_m".to_string(),
+                    "0.004".to_string()
+                ),
+                (
+                    "mpc.exact_feasibility_steering".to_string(),
+                    "false".to_string()
+                ),
+            ]
+        );
+        let user = "configuration = \"default\"\n[mpc]\nstep_iterations = 5\n";
+        let parsed = MpcConfig::parse("mine.toml", user).unwrap();
+        assert!(parsed.fields_left_to_defaults(user).is_empty());
     }
 
     #[test]

@@ -25,7 +25,8 @@ pub mod problem;
 pub mod rollout;
 
 pub use config::{
-    BasisKind, DoubleSupportJoints, MpcConfig, PdSettings, ToeOffRule, VelocityReference,
+    BasisKind, DoubleSupportJoints, MpcConfig, PdSettings, RESOLVED_HEADER, ToeOffRule,
+    VelocityReference,
 };
 pub use law::{ControlLaw, JointRoles, LawCommand, Plan, PlannedPath};
 pub use problem::{MpcProblem, PeriodKind, PeriodSetup, PlanDiagnostics, TerminalDiagnostics};

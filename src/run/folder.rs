@@ -10,7 +10,7 @@
 use super::{Outcome, Prepared};
 use crate::actuation::JOINT_NAMES;
 use crate::contact::NP;
-use crate::mpc::{PeriodEnd, PeriodKind, period_label};
+use crate::mpc::{PeriodEnd, PeriodKind, RESOLVED_HEADER, period_label};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -471,8 +471,11 @@ pub fn config_toml(prepared: &Prepared) -> String {
     let inputs = &prepared.inputs;
     let body = toml::to_string(&inputs.config).expect("the configuration serialises");
     format!(
-        "# Resolved MPC configuration of this run (subject {}, condition {}, {} stride(s)).\n# `gait simulate --config config.toml` repeats it.\n{body}",
-        inputs.subject.id, inputs.condition.name, inputs.strides
+        "{RESOLVED_HEADER} (subject {}, condition {}, {} stride(s)), written by gait {}.\n# `gait simulate --config config.toml` repeats it.\n{body}",
+        inputs.subject.id,
+        inputs.condition.name,
+        inputs.strides,
+        env!("CARGO_PKG_VERSION")
     )
 }
 
