@@ -26,14 +26,14 @@ fn limit_shape(alpha: f64, k: f64, delta: f64, cap: Option<f64>) -> (f64, f64) {
         && alpha > 0.0
     {
         let slope_max = k_max / k;
-        if alpha * (alpha * delta).exp() > slope_max {
-            let delta_c = (slope_max / alpha).ln().max(0.0) / alpha;
-            let e_c = (alpha * delta_c).exp() - 1.0;
-            let slope = alpha * (alpha * delta_c).exp();
+        if alpha * libm::exp(alpha * delta) > slope_max {
+            let delta_c = libm::log(slope_max / alpha).max(0.0) / alpha;
+            let e_c = libm::exp(alpha * delta_c) - 1.0;
+            let slope = alpha * libm::exp(alpha * delta_c);
             return (e_c + slope * (delta - delta_c), slope);
         }
     }
-    let e1 = (alpha * delta).exp();
+    let e1 = libm::exp(alpha * delta);
     (e1 - 1.0, alpha * e1)
 }
 

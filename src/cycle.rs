@@ -132,7 +132,9 @@ pub fn upward_velocity_at_toe_off(
         );
         let shank = -ankle;
         let thigh = shank - knee;
-        p.foot_l_ankle_height + p.shank_l_length * shank.cos() + p.thigh_l_length * thigh.cos()
+        p.foot_l_ankle_height
+            + p.shank_l_length * libm::cos(shank)
+            + p.thigh_l_length * libm::cos(thigh)
     };
     let percent = 100.0 * DOUBLE_SUPPORT_FRACTION;
     (height(percent + 1.0) - height(percent - 1.0)) / 2.0 * 100.0 / cycle_time_s
@@ -297,8 +299,10 @@ pub fn toe_off_state(
     q[1] = pelvis[1];
     let swing_toe_x = -step_length_m + p.foot_r_heel_back + p.foot_r_toe_forward;
     // The stance hip-to-ankle distance with the left foot flat, against the straight leg.
-    let flat_ankle_distance =
-        (pelvis[0] - p.foot_l_heel_back).hypot(pelvis[1] - p.foot_l_ankle_height);
+    let flat_ankle_distance = libm::hypot(
+        pelvis[0] - p.foot_l_heel_back,
+        pelvis[1] - p.foot_l_ankle_height,
+    );
     let beyond_flat_reach = flat_ankle_distance > p.thigh_l_length + p.shank_l_length - 1e-4;
     let q = match toe_off_pose(model, q, swing_toe_x, 0.0) {
         Some(q) => q,

@@ -727,7 +727,7 @@ pub fn generate_module(layout: &Layout) -> Result<GeneratedModule, syn::Error> {
 /// angles of [`Trig::new`]: Cody–Waite reduction by π/2 in three parts, then Taylor polynomials
 /// of degree 15 (sine) and 16 (cosine) on [−π/4, π/4], whose truncation error is below
 /// 7·10⁻¹⁷; the quadrant selects and signs the results. Arguments beyond 2¹⁹·π/2 fall back to
-/// the standard library.
+/// `libm` (the same bits on every CPU).
 fn sin_cos_kernel() -> TokenStream {
     // π/2 as a double-double (hi + lo), split so that k·P1 and k·P2 are exact for |k| < 2¹⁹.
     let hi = std::f64::consts::FRAC_PI_2;
@@ -797,8 +797,8 @@ fn sin_cos_kernel() -> TokenStream {
         /// Cody–Waite reduction r = x − k·π/2 with π/2 split in three parts; Taylor
         /// polynomials in r of degree 15 (sine) and 16 (cosine); the quadrant k mod 4, read
         /// from the low bits of the rounded value, swaps and signs the results by bit
-        /// operations. Arguments beyond [`SIN_COS_LIMIT`] (or not finite) use the standard
-        /// library for the whole batch.
+        /// operations. Arguments beyond [`SIN_COS_LIMIT`] (or not finite) use `libm`
+        /// (the same bits on every CPU) for the whole batch.
         ///
         /// On x86-64 processors with AVX2 the same code runs compiled for 256-bit vectors
         /// (selected at run time); no fused multiply-add is used on any path, so every path
@@ -829,7 +829,7 @@ fn sin_cos_kernel() -> TokenStream {
             const ROUND: f64 = 6_755_399_441_055_744.0;
             if !x.iter().all(|v| v.abs() <= SIN_COS_LIMIT) {
                 for i in 0..N {
-                    (sines[i], cosines[i]) = x[i].sin_cos();
+                    (sines[i], cosines[i]) = libm::sincos(x[i]);
                 }
                 return;
             }

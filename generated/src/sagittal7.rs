@@ -546,8 +546,8 @@ const SIN_COS_LIMIT: f64 = 823_549.0;
 /// Cody–Waite reduction r = x − k·π/2 with π/2 split in three parts; Taylor
 /// polynomials in r of degree 15 (sine) and 16 (cosine); the quadrant k mod 4, read
 /// from the low bits of the rounded value, swaps and signs the results by bit
-/// operations. Arguments beyond [`SIN_COS_LIMIT`] (or not finite) use the standard
-/// library for the whole batch.
+/// operations. Arguments beyond [`SIN_COS_LIMIT`] (or not finite) use `libm`
+/// (the same bits on every CPU) for the whole batch.
 ///
 /// On x86-64 processors with AVX2 the same code runs compiled for 256-bit vectors
 /// (selected at run time); no fused multiply-add is used on any path, so every path
@@ -587,7 +587,7 @@ fn sin_cos_many_portable<const N: usize>(
     const ROUND: f64 = 6_755_399_441_055_744.0;
     if !x.iter().all(|v| v.abs() <= SIN_COS_LIMIT) {
         for i in 0..N {
-            (sines[i], cosines[i]) = x[i].sin_cos();
+            (sines[i], cosines[i]) = libm::sincos(x[i]);
         }
         return;
     }

@@ -94,7 +94,7 @@ impl Default for MotMapping {
 
 /// R(φ)·h: `h` rotated counter-clockwise by `phi` (rad).
 fn rotate(phi: f64, h: [f64; 2]) -> [f64; 2] {
-    let (s, c) = phi.sin_cos();
+    let (s, c) = libm::sincos(phi);
     [c * h[0] - s * h[1], s * h[0] + c * h[1]]
 }
 

@@ -103,7 +103,7 @@ impl Handover {
         if t <= self.start_s {
             return (self.offset_nm, 0.0);
         }
-        let decay = (-(t - self.start_s) / self.time_constant_s).exp();
+        let decay = libm::exp(-(t - self.start_s) / self.time_constant_s);
         (
             self.offset_nm * decay,
             -self.offset_nm * decay / self.time_constant_s,

@@ -396,11 +396,11 @@ impl JointActuation {
         let [lo, hi] = self.normal_range_rad;
         if theta < lo {
             let s = self.limit_lower;
-            let e = (s.alpha_per_rad * (lo - theta)).exp_m1();
+            let e = libm::expm1(s.alpha_per_rad * (lo - theta));
             s.k_nm * e - s.c_nms_per_rad * e * theta_dot
         } else if theta > hi {
             let s = self.limit_upper;
-            let e = (s.alpha_per_rad * (theta - hi)).exp_m1();
+            let e = libm::expm1(s.alpha_per_rad * (theta - hi));
             -s.k_nm * e - s.c_nms_per_rad * e * theta_dot
         } else {
             0.0

@@ -520,7 +520,7 @@ fn base_segment(
                     "F_I = F_M · (0.475 · F_H)² (App. B script: from the ankle height)".to_string(),
                 ),
                 InertiaConvention::Winter => {
-                    let d = toe_forward.hypot(sp.F_H);
+                    let d = libm::hypot(toe_forward, sp.F_H);
                     (
                         sp.F_M * (winter_table::FOOT_GYRATION * d).powi(2),
                         e_h || e_r,

@@ -374,7 +374,7 @@ impl Graph {
     /// `sin(a)`.
     pub fn sin(&mut self, a: Id) -> Id {
         match self.as_constant(a) {
-            Some(v) => self.constant(v.sin()),
+            Some(v) => self.constant(libm::sin(v)),
             None => match self.split_negation(a) {
                 Some(positive) => {
                     let s = self.intern(Node::Sin(positive));
@@ -388,7 +388,7 @@ impl Graph {
     /// `cos(a)`.
     pub fn cos(&mut self, a: Id) -> Id {
         match self.as_constant(a) {
-            Some(v) => self.constant(v.cos()),
+            Some(v) => self.constant(libm::cos(v)),
             None => match self.split_negation(a) {
                 Some(positive) => self.intern(Node::Cos(positive)),
                 None => self.intern(Node::Cos(a)),
