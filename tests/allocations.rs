@@ -66,7 +66,8 @@ fn generated_dynamics_allocate_nothing() {
 }
 
 /// Every contact topology (2 to 6 constraints): dynamics with derivatives, and the
-/// closest-point map with sensitivities from a state off the manifold.
+/// closest-point map with and without sensitivities from a state off the manifold (the
+/// same state to the bit either way).
 #[test]
 fn internal_model_steps_allocate_nothing() {
     let (model, actuation, _) = common::subject2();
@@ -85,6 +86,7 @@ fn internal_model_steps_allocate_nothing() {
         let columns = 12;
         let mut sensitivity: Vec<f64> = (0..NX * columns).map(|_| rng.uniform(-1.0, 1.0)).collect();
         let mut evaluation = Evaluation::default();
+        let mut values_only = x;
         let count = allocations(|| {
             assert!(internal.evaluate(&x, &tau, true, &mut evaluation));
             internal.transition_with_sensitivity(
@@ -95,7 +97,12 @@ fn internal_model_steps_allocate_nothing() {
                     columns,
                 }),
             );
+            internal.transition_with_sensitivity(&mut values_only, None);
         });
+        // Without sensitivities the map stops earlier (no factor at q⁺), at the same state.
+        for (with, without) in x.iter().zip(&values_only) {
+            assert_eq!(with.to_bits(), without.to_bits(), "{topology:?}");
+        }
         assert_eq!(
             count,
             0,

@@ -944,3 +944,19 @@ fn normative_moments_and_spatiotemporal() {
     assert_eq!(normative::spatiotemporal_norms().len(), 35);
     assert!(normative::spatiotemporal("Nope", "Free").is_none());
 }
+
+/// Many integers too long for TOML: the first is reported (the re-reading that names a
+/// field's range happens once, not once per integer), quickly and without exhausting the
+/// stack.
+#[test]
+fn many_too_long_integers_report_the_first_once() {
+    let base = include_str!("../subjects/subject2.toml");
+    let mut text = base.to_string();
+    for _ in 0..1000 {
+        text.push_str("\n[[anthropometry.other_records]]\nmass_kg = 100000000000000000000\n");
+    }
+    let error = parse_subject("many.toml", &text).unwrap_err();
+    assert_eq!(error.kind, InputErrorKind::OutOfRange, "{error}");
+    let first_line = base.lines().count() + 3;
+    assert_eq!(error.line, Some(first_line), "{error}");
+}

@@ -534,6 +534,35 @@ pub struct Targets {
 /// `run::config_toml` writes it).
 pub const RESOLVED_HEADER: &str = "# Resolved MPC configuration of this run";
 
+/// The version in a resolved configuration's first line ("… written by gait X."), if any.
+fn written_by(text: &str) -> Option<&str> {
+    let first = text.lines().next()?;
+    let (_, rest) = first.split_once("written by gait ")?;
+    Some(rest.trim_end().trim_end_matches('.'))
+}
+
+/// Every leaf of `resolved` that `written` lacks, as (`prefix` + dotted path, value).
+fn collect_missing(
+    resolved: &toml::Table,
+    written: &toml::Table,
+    prefix: &str,
+    missing: &mut Vec<(String, String)>,
+) {
+    for (key, value) in resolved {
+        let path = format!("{prefix}{key}");
+        match (value, written.get(key)) {
+            (toml::Value::Table(section), Some(toml::Value::Table(present))) => {
+                collect_missing(section, present, &format!("{path}."), missing);
+            }
+            (toml::Value::Table(section), None) => {
+                collect_missing(section, &toml::Table::new(), &format!("{path}."), missing);
+            }
+            (_, None) => missing.push((path, value.to_string())),
+            _ => {}
+        }
+    }
+}
+
 /// The complete MPC configuration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -816,37 +845,44 @@ impl MpcConfig {
         Self::parse(path, &text)
     }
 
-    /// Reads a configuration file, with a warning for each field that a run's resolved
-    /// configuration (see [`fields_left_to_defaults`](Self::fields_left_to_defaults)) leaves
+    /// Reads a configuration file, with a warning when it is a run's resolved configuration
+    /// (see [`fields_left_to_defaults`](Self::fields_left_to_defaults)) that leaves fields
     /// to this version's defaults.
     pub fn load_with_warnings(path: &str) -> Result<(Self, Vec<String>), InputError> {
         let text = crate::subject::read_text(path)?;
         let config = Self::parse(path, &text)?;
         let missing = config.fields_left_to_defaults(&text);
-        let warnings = if missing.is_empty() {
-            Vec::new()
-        } else {
-            let fields: Vec<&str> = missing.iter().map(|(field, _)| field.as_str()).collect();
-            let defaults: Vec<String> = missing
-                .iter()
-                .map(|(field, value)| format!("{field} = {value}"))
-                .collect();
-            vec![format!(
-                "{path} is a run's resolved configuration written by an earlier version of \
-                 gait: it does not set {}, so this version's defaults apply ({}) and the run \
-                 it came from is not repeated exactly; set them in the file to choose",
-                fields.join(", "),
-                defaults.join(", ")
-            )]
+        if missing.is_empty() {
+            return Ok((config, Vec::new()));
+        }
+        let fields: Vec<&str> = missing.iter().map(|(field, _)| field.as_str()).collect();
+        let defaults: Vec<String> = missing
+            .iter()
+            .map(|(field, value)| format!("{field} = {value}"))
+            .collect();
+        let this_version = env!("CARGO_PKG_VERSION");
+        let origin = match written_by(&text) {
+            Some(version) if version == this_version => {
+                format!("written by this version of gait ({version}) and edited since")
+            }
+            Some(version) => format!("written by gait {version}"),
+            None => "written by gait 0.2.0 or earlier".to_string(),
         };
-        Ok((config, warnings))
+        let warning = format!(
+            "{path} is a run's resolved configuration, {origin}: it does not set {}, so gait \
+             {this_version}'s defaults apply ({}) and the run it came from may not be \
+             repeated exactly; set them in the file to choose",
+            fields.join(", "),
+            defaults.join(", ")
+        );
+        Ok((config, vec![warning]))
     }
 
     /// The fields that a run folder's `config.toml` (text beginning with
     /// [`RESOLVED_HEADER`]) does not set although this version writes them into every run's
-    /// resolved configuration, as (field, the value it took): a file written
-    /// by an earlier version lacks the fields added since. Empty for any other text (a
-    /// configuration a user writes sets only what it changes).
+    /// resolved configuration, as (dotted field, the value it took), at any depth of tables:
+    /// a file written by an earlier version lacks the fields added since. Empty for any
+    /// other text (a configuration a user writes sets only what it changes).
     pub fn fields_left_to_defaults(&self, text: &str) -> Vec<(String, String)> {
         if !text.starts_with(RESOLVED_HEADER) {
             return Vec::new();
@@ -858,19 +894,7 @@ impl MpcConfig {
             return Vec::new();
         };
         let mut missing = Vec::new();
-        for (key, value) in &resolved {
-            match (value, written.get(key)) {
-                (toml::Value::Table(section), Some(toml::Value::Table(present))) => {
-                    for (field, value) in section {
-                        if !present.contains_key(field) {
-                            missing.push((format!("{key}.{field}"), value.to_string()));
-                        }
-                    }
-                }
-                (_, None) => missing.push((key.clone(), value.to_string())),
-                _ => {}
-            }
-        }
+        collect_missing(&resolved, &written, "", &mut missing);
         missing
     }
 
@@ -1295,37 +1319,50 @@ mod tests {
     }
 
     /// A run folder's `config.toml` written by an earlier version lacks the fields added
-    /// since: they are named with the values they take; a current one and a user's file
-    /// (no header) name none.
+    /// since, at any depth of tables: they are named with the values they take, and the
+    /// warning says which version wrote the file; a current one and a user's file (no
+    /// header) name none.
     #[test]
     fn a_resolved_configuration_names_the_fields_it_leaves_to_defaults() {
         let config = MpcConfig::default_preset();
         let body = toml::to_string(&config).unwrap();
-        let current = format!("{RESOLVED_HEADER} (subject s, condition c, 1 stride(s)).\n{body}");
+        let header = format!("{RESOLVED_HEADER} (subject s, condition c, 1 stride(s))");
+        let current = format!("{header}, written by gait 9.9.9.\n{body}");
         let parsed = MpcConfig::parse("config.toml", &current).unwrap();
         assert!(parsed.fields_left_to_defaults(&current).is_empty());
-        let earlier: String = current
+        // The first field of [costs.single_support], two tables deep, and two of stop 26's.
+        let nested = body
+            .split("[costs.single_support]\n")
+            .nth(1)
+            .and_then(|rest| rest.lines().next())
+            .and_then(|line| line.split_once(" = "))
+            .map(|(key, value)| (key.to_string(), value.to_string()))
+            .unwrap();
+        let earlier: String = format!("{header}.\n{body}")
             .lines()
             .filter(|line| {
                 !line.starts_with("exact_feasibility_steering")
                     && !line.starts_with("heel_strike_depth_m")
+                    && *line != format!("{} = {}", nested.0, nested.1)
             })
             .map(|line| format!("{line}\n"))
             .collect();
         let parsed = MpcConfig::parse("config.toml", &earlier).unwrap();
+        let missing = parsed.fields_left_to_defaults(&earlier);
+        let names: Vec<&str> = missing.iter().map(|(field, _)| field.as_str()).collect();
+        let nested_field = format!("costs.single_support.{}", nested.0);
         assert_eq!(
-            parsed.fields_left_to_defaults(&earlier),
+            names,
             [
-                (
-                    "constraints.heel_strike_depth_m".to_string(),
-                    "0.004".to_string()
-                ),
-                (
-                    "mpc.exact_feasibility_steering".to_string(),
-                    "false".to_string()
-                ),
+                "constraints.heel_strike_depth_m",
+                &nested_field,
+                "mpc.exact_feasibility_steering"
             ]
         );
+        assert_eq!(missing[0].1, "0.004");
+        assert_eq!(missing[2].1, "false");
+        assert_eq!(written_by(&current), Some("9.9.9"));
+        assert_eq!(written_by(&earlier), None);
         let user = "configuration = \"default\"\n[mpc]\nstep_iterations = 5\n";
         let parsed = MpcConfig::parse("mine.toml", user).unwrap();
         assert!(parsed.fields_left_to_defaults(user).is_empty());

@@ -85,7 +85,8 @@ fn has_block(pattern: &BlockPattern, b: usize) -> bool {
 ///
 /// Each entry adds its terms in the order of k, one product (wₖ aₖᵢ)·aₖⱼ at a time, so the
 /// result is the same to the bit as the row-by-row rank-one updates `M[i][j] += (wₖ aₖᵢ)·aₖⱼ`
-/// (up to the sign of a zero entry: products with a zero factor may be added or skipped).
+/// (for finite A and weights, up to the sign of a zero entry: products with a zero factor
+/// may be added or skipped).
 /// The entries are computed in blocks of GRAM_BLOCK × GRAM_BLOCK held in registers while k
 /// runs, which reads M once instead of once per row, and a row whose block of aᵢ or of aⱼ
 /// is zero is skipped; with AVX2 (detected at run time) the same operations run four lanes
@@ -97,6 +98,7 @@ pub(crate) fn weighted_gram_add(
     scaled: &[f64],
     patterns: &[BlockPattern],
 ) {
+    debug_assert!(n <= 64 * GRAM_BLOCK && m.len() >= n * n);
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
@@ -128,9 +130,8 @@ unsafe fn weighted_gram_add_avx2(
     let mut lanes = [0.0; W];
     for i0 in (0..full).step_by(W) {
         for j0 in (0..=i0).step_by(W) {
-            // SAFETY (every load and store below): the four entries from the offset lie in
-            // one row of `m`, `a` or `scaled` (j0 + W ≤ n, i0 + W ≤ n), as the slice
-            // indexing of the portable code checks.
+            // SAFETY (every load and store below): each pointer comes from a slice of the
+            // four entries it reads or writes, cut (bounds-checked) just there.
             let mut acc: [__m256d; W] = std::array::from_fn(|r| unsafe {
                 _mm256_loadu_pd(m[(i0 + r) * n + j0..(i0 + r) * n + j0 + W].as_ptr())
             });

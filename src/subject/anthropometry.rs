@@ -456,14 +456,25 @@ impl ResolvedAnthropometry {
 
 /// Parse and validate a subject file's text. `file` names it in errors.
 pub(crate) fn parse_subject(file: &str, text: &str) -> Result<Subject, InputError> {
+    parse_subject_once(file, text, true)
+}
+
+/// [`parse_subject`]; with `retry`, an integer too long for TOML is read again once to name
+/// its field's range ([`name_the_fields_range`], whose reading does not retry again).
+fn parse_subject_once(file: &str, text: &str, retry: bool) -> Result<Subject, InputError> {
     let ctx = SourceContext::new(file, text);
     if super::tomlpath::is_effectively_empty(text) {
         return Err(InputError::new(file, InputErrorKind::Empty));
     }
     let raw: SubjectFile = toml::from_str(text).map_err(|e| {
-        let error = name_the_fields_range(text, ctx.toml_error(&e), |retried| {
-            parse_subject(file, retried)
-        });
+        let error = ctx.toml_error(&e);
+        let error = if retry {
+            name_the_fields_range(text, error, |retried| {
+                parse_subject_once(file, retried, false)
+            })
+        } else {
+            error
+        };
         match (
             error.kind,
             error.field.as_deref().and_then(missing_field_hint),

@@ -139,14 +139,25 @@ pub struct Condition {
 
 /// Parse and validate a condition file's text.
 pub(crate) fn parse_condition(file: &str, text: &str) -> Result<Condition, InputError> {
+    parse_condition_once(file, text, true)
+}
+
+/// [`parse_condition`]; with `retry`, an integer too long for TOML is read again once to
+/// name its field's range ([`name_the_fields_range`], whose reading does not retry again).
+fn parse_condition_once(file: &str, text: &str, retry: bool) -> Result<Condition, InputError> {
     let ctx = SourceContext::new(file, text);
     if super::tomlpath::is_effectively_empty(text) {
         return Err(InputError::new(file, InputErrorKind::Empty));
     }
     let raw: ConditionFile = toml::from_str(text).map_err(|e| {
-        name_the_fields_range(text, ctx.toml_error(&e), |retried| {
-            parse_condition(file, retried)
-        })
+        let error = ctx.toml_error(&e);
+        if retry {
+            name_the_fields_range(text, error, |retried| {
+                parse_condition_once(file, retried, false)
+            })
+        } else {
+            error
+        }
     })?;
     let condition = Condition {
         measured_gait: raw.measured_gait.unwrap_or_else(|| raw.name.clone()),

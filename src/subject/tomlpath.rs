@@ -205,9 +205,11 @@ const TOO_LONG_INTEGER_DETAIL: &str =
 /// field: the text is read again with that integer written as a decimal (its digits and
 /// `.0`, the same number) and, for a whole-number field, as the extreme of its sign of each
 /// integer width in turn; if `parse` then rejects the same field as out of range, that error (the field's own
-/// allowed range, with the digits as written) replaces `error`. Any other outcome (a field
-/// without an upper bound, say) leaves `error` as it is. Each retry removes one too-long
-/// integer, so nested retries end.
+/// allowed range, with the digits as written) replaces `error`. Any other outcome leaves
+/// `error` as it is: a field without an upper bound; a negative too-long integer in an
+/// unsigned field; digits written with `_` (the parser's value has none) or on a line
+/// without `=` (inside a multi-line array); or a second too-long integer further on, which
+/// the re-reading meets first. `parse` must not retry in its turn (at most five readings).
 pub(crate) fn name_the_fields_range<T>(
     text: &str,
     error: InputError,
@@ -409,6 +411,25 @@ fn first_line(message: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The value after the line's `=` is replaced, not digits in its key or in another line;
+    /// a CRLF line keeps its ending; no `=`, no such digits or no such line gives `None`.
+    #[test]
+    fn a_value_is_replaced_on_its_own_line_only() {
+        let text = "a12 = 12 # 12\r\nb = 12\n[t]\n";
+        assert_eq!(
+            replace_value_on_line(text, 1, "12", "12.0").as_deref(),
+            Some("a12 = 12.0 # 12\r\nb = 12\n[t]\n")
+        );
+        assert_eq!(
+            replace_value_on_line(text, 2, "12", "9").as_deref(),
+            Some("a12 = 12 # 12\r\nb = 9\n[t]\n")
+        );
+        assert_eq!(replace_value_on_line(text, 3, "12", "9"), None);
+        assert_eq!(replace_value_on_line(text, 2, "13", "9"), None);
+        assert_eq!(replace_value_on_line(text, 9, "12", "9"), None);
+        assert_eq!(replace_value_on_line(text, 0, "12", "9"), None);
+    }
 
     const DOC: &str = "id = \"x\"\n[anthropometry]\nheight_m = 3.1\nmass_kg = 70\n\n[[segments.foot_r.added_masses]]\nmass_kg = 1\n";
 
