@@ -157,6 +157,8 @@ unsafe fn weighted_gram_add_avx2(
     remainder_rows(m, n, a, scaled, full);
 }
 
+/// [`weighted_gram_add`] in portable code (the blocks' sums in arrays the compiler keeps in
+/// registers or on the stack).
 #[inline(always)]
 fn weighted_gram_add_body(
     m: &mut [f64],
