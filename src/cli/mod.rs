@@ -6,6 +6,7 @@ pub mod report;
 pub mod simulate;
 pub mod study;
 
+use gaitmpc::mpc::MpcConfig;
 use gaitmpc::subject::{InputError, ParameterOptions};
 use std::process::ExitCode;
 
@@ -40,6 +41,19 @@ impl From<InputError> for CliError {
     fn from(e: InputError) -> Self {
         CliError::Input(e.to_string())
     }
+}
+
+/// The configuration `--config` names, with its warnings printed on stderr, or the default
+/// preset without one.
+pub fn load_config(path: Option<&std::path::Path>) -> Result<MpcConfig, CliError> {
+    let Some(path) = path else {
+        return Ok(MpcConfig::default_preset());
+    };
+    let (config, warnings) = MpcConfig::load_with_warnings(&path.to_string_lossy())?;
+    for warning in warnings {
+        eprintln!("warning: {warning}");
+    }
+    Ok(config)
 }
 
 /// `gait subject show FILE`.

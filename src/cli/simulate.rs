@@ -1,7 +1,6 @@
 //! `gait simulate`.
 
 use super::CliError;
-use gaitmpc::mpc::MpcConfig;
 use gaitmpc::run::{self, Inputs, RunStatus};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -40,16 +39,7 @@ pub struct SimulateArgs {
 pub fn load_inputs(args: &SimulateArgs) -> Result<(Inputs, PathBuf), CliError> {
     let subject = gaitmpc::subject::load_subject(&args.subject)?;
     let condition = gaitmpc::subject::load_condition(&args.condition)?;
-    let config = match &args.config {
-        Some(path) => {
-            let (config, warnings) = MpcConfig::load_with_warnings(&path.to_string_lossy())?;
-            for warning in warnings {
-                eprintln!("warning: {warning}");
-            }
-            config
-        }
-        None => MpcConfig::default_preset(),
-    };
+    let config = super::load_config(args.config.as_deref())?;
     let out = match &args.out {
         Some(dir) => dir.clone(),
         None => run::default_run_dir(&subject.id, &condition.name),

@@ -1,7 +1,6 @@
 //! `gait study`: parameter studies run in parallel.
 
 use super::CliError;
-use gaitmpc::mpc::MpcConfig;
 use gaitmpc::run;
 use gaitmpc::study::{self, StudyKind};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -60,16 +59,7 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
         StudyArg::Laguerre => StudyKind::Laguerre,
         StudyArg::Strides => StudyKind::Strides,
     };
-    let base = match &args.config {
-        Some(path) => {
-            let (config, warnings) = MpcConfig::load_with_warnings(&path.to_string_lossy())?;
-            for warning in warnings {
-                eprintln!("warning: {warning}");
-            }
-            config
-        }
-        None => MpcConfig::default_preset(),
-    };
+    let base = super::load_config(args.config.as_deref())?;
     let jobs = args.jobs.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get().min(256))

@@ -57,26 +57,26 @@ pub(crate) fn row_dots(matrix: &[f64], n: usize, v: &[f64], out: &mut [f64]) {
     }
 }
 
-/// The non-zero pattern of a row of length n ≤ 256 in blocks of [`GRAM_BLOCK`] columns: bit b
-/// of word b / 64 is set when one of columns GRAM_BLOCK·b .. GRAM_BLOCK·(b + 1) is non-zero.
-pub(crate) type BlockPattern = [u64; 1];
+/// The non-zero pattern of a row of length n ≤ 64·GRAM_BLOCK in blocks of [`GRAM_BLOCK`]
+/// columns: bit b is set when one of columns GRAM_BLOCK·b .. GRAM_BLOCK·(b + 1) is non-zero.
+pub(crate) type BlockPattern = u64;
 
 /// Width of the blocks of [`weighted_gram_add`] and [`BlockPattern`].
 pub(crate) const GRAM_BLOCK: usize = 4;
 
 /// The [`BlockPattern`] of `row`.
 pub(crate) fn block_pattern(row: &[f64]) -> BlockPattern {
-    let mut pattern = [0u64; 1];
+    let mut pattern = 0;
     for (b, block) in row.chunks(GRAM_BLOCK).enumerate() {
         if block.iter().any(|&v| v != 0.0) {
-            pattern[b / 64] |= 1 << (b % 64);
+            pattern |= 1 << b;
         }
     }
     pattern
 }
 
 fn has_block(pattern: &BlockPattern, b: usize) -> bool {
-    pattern[b / 64] >> (b % 64) & 1 == 1
+    pattern >> b & 1 == 1
 }
 
 /// `M += Σₖ (wₖ aₖ) aₖᵀ` on the lower triangle of the row-major n×n `m`, where aₖ is row k of

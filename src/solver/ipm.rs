@@ -275,7 +275,7 @@ impl DenseIpm {
             max_rows: rows,
             a: v(rows * n),
             weighted_rows: v(rows * n),
-            row_patterns: vec![[0; 1]; rows],
+            row_patterns: vec![0; rows],
             b: v(rows),
             h: v(n * n),
             g: v(n),
