@@ -1,15 +1,22 @@
 //! The hot paths allocate nothing: the generated dynamics and their derivatives, the internal
-//! model's constrained dynamics with sensitivities, and the closest-point map after every RK4
-//! step of a prediction, counted by a global allocator on this test's thread.
+//! model's constrained dynamics with sensitivities, the closest-point map after every RK4
+//! step of a prediction, a whole prediction with its sensitivities in a reused workspace,
+//! and the dense interior point, counted by a global allocator on this test's thread.
 
 mod common;
 
 use gaitmpc::actuation::JointVector;
+use gaitmpc::basis::{BSplineBasis, BSplineKnots};
 use gaitmpc::internal::{Evaluation, InternalModel, NX, SensitivityColumns, join};
 use gaitmpc::model::{NQ, eom, eom::Topology};
+use gaitmpc::mpc::law::BaseTorques;
+use gaitmpc::mpc::rollout::{Rollout, RolloutInput, SegmentInput};
+use gaitmpc::mpc::{ControlLaw, JointRoles, MpcConfig, Plan};
 use gaitmpc::solver::{ElasticQp, NlpDims, QpMethod, QpSettings};
+use gaitmpc::subject::Side;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
+use std::sync::Arc;
 
 /// The system allocator, counting this thread's allocations.
 struct Counting;
@@ -113,6 +120,75 @@ fn internal_model_steps_allocate_nothing() {
         sizes.insert(internal.constraint_count());
     }
     assert_eq!(sizes.into_iter().collect::<Vec<_>>(), vec![2, 3, 4, 5, 6]);
+}
+
+/// A prediction over a 0.3 s single-support horizon with every sensitivity (B-spline torques
+/// on the four MPC joints, PD on the stance hip and knee, the end time a decision variable):
+/// once its workspace has the horizon's size, running it again, with or without
+/// sensitivities, allocates nothing (the RK4 stages, the closest-point maps, the recursion's
+/// row updates).
+#[test]
+fn predictions_with_sensitivities_allocate_nothing() {
+    let (model, actuation, _) = common::subject2();
+    let q = common::standing_pose(&model);
+    let internal = InternalModel::new(model, actuation, Topology::SingleSupportLeft, &q);
+    let mut rng = common::Rng::new(11);
+    let mut qd = [0.0; NQ];
+    for v in qd.iter_mut().skip(6) {
+        *v = rng.uniform(-0.5, 0.5);
+    }
+    let mut x0 = join(&q, &qd);
+    internal.project(&mut x0);
+    let config = MpcConfig::default_preset();
+    let n = 8;
+    let basis = BSplineBasis::new(0.0, 0.3, n, BSplineKnots::Clamped).expect("a basis");
+    let mut rng = common::Rng::new(5);
+    let coefficients: Vec<f64> = (0..4 * n).map(|_| rng.uniform(-15.0, 15.0)).collect();
+    let law = ControlLaw {
+        roles: JointRoles::single_support(Side::Left, &config.pd),
+        base: Arc::new(BaseTorques::zero()),
+        plan: Plan {
+            basis: Arc::new(basis),
+            coefficients: coefficients.clone(),
+            end_time: 0.3,
+            path: None,
+        },
+    };
+    let active: Vec<usize> = (0..4 * n).collect();
+    let input = RolloutInput {
+        law: &law,
+        coefficients: &coefficients,
+        active: &active,
+        variables: 4 * n + 1,
+        t0: 0.0,
+        x0,
+        segments: vec![SegmentInput {
+            model: &internal,
+            steps: 60,
+            end_time: 0.3,
+            end_column: Some(4 * n),
+        }],
+    };
+    let mut rollout = Rollout::default();
+    rollout.run(&input, true).expect("the prediction runs");
+    let count = allocations(|| {
+        rollout
+            .run(&input, true)
+            .expect("the prediction runs again");
+        rollout
+            .run(&input, false)
+            .expect("the values-only prediction runs");
+        rollout
+            .run(&input, true)
+            .expect("and with sensitivities again");
+    });
+    assert_eq!(count, 0, "the prediction allocated {count} times");
+    assert_eq!(rollout.nodes(), 61);
+    let nonzero = rollout.dstates.iter().filter(|v| **v != 0.0).count();
+    assert!(
+        nonzero > rollout.dstates.len() / 4,
+        "{nonzero} non-zero sensitivities"
+    );
 }
 
 /// The dense interior point solves an elastic QP of the MPC's size (41 variables, 2
