@@ -467,14 +467,9 @@ fn parse_subject_once(file: &str, text: &str, retry: bool) -> Result<Subject, In
         return Err(InputError::new(file, InputErrorKind::Empty));
     }
     let raw: SubjectFile = toml::from_str(text).map_err(|e| {
-        let error = ctx.toml_error(&e);
-        let error = if retry {
-            name_the_fields_range(text, error, |retried| {
-                parse_subject_once(file, retried, false)
-            })
-        } else {
-            error
-        };
+        let error = name_the_fields_range(text, ctx.toml_error(&e), retry, |retried| {
+            parse_subject_once(file, retried, false)
+        });
         match (
             error.kind,
             error.field.as_deref().and_then(missing_field_hint),

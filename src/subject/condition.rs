@@ -150,14 +150,9 @@ fn parse_condition_once(file: &str, text: &str, retry: bool) -> Result<Condition
         return Err(InputError::new(file, InputErrorKind::Empty));
     }
     let raw: ConditionFile = toml::from_str(text).map_err(|e| {
-        let error = ctx.toml_error(&e);
-        if retry {
-            name_the_fields_range(text, error, |retried| {
-                parse_condition_once(file, retried, false)
-            })
-        } else {
-            error
-        }
+        name_the_fields_range(text, ctx.toml_error(&e), retry, |retried| {
+            parse_condition_once(file, retried, false)
+        })
     })?;
     let condition = Condition {
         measured_gait: raw.measured_gait.unwrap_or_else(|| raw.name.clone()),

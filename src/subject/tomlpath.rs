@@ -209,12 +209,17 @@ const TOO_LONG_INTEGER_DETAIL: &str =
 /// `error` as it is: a field without an upper bound; a negative too-long integer in an
 /// unsigned field; digits written with `_` (the parser's value has none) or on a line
 /// without `=` (inside a multi-line array); or a second too-long integer further on, which
-/// the re-reading meets first. `parse` must not retry in its turn (at most five readings).
+/// the re-reading meets first. Without `retry`, `error` as it is: `parse` reads with
+/// `retry` false, so a file is read at most five times.
 pub(crate) fn name_the_fields_range<T>(
     text: &str,
     error: InputError,
+    retry: bool,
     parse: impl Fn(&str) -> Result<T, InputError>,
 ) -> InputError {
+    if !retry {
+        return error;
+    }
     let too_long = error.kind == InputErrorKind::OutOfRange
         && error.detail.as_deref() == Some(TOO_LONG_INTEGER_DETAIL);
     let (Some(line), Some(digits), Some(field)) = (error.line, &error.value, &error.field) else {
