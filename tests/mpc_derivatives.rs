@@ -186,6 +186,18 @@ fn single_support_derivatives_with_the_soft_stance_heel() {
     assert!(error < 1e-6, "{error:e}: {at}");
 }
 
+/// The same single support with the swing knee's rate at heel strike bounded by 0.01 rad/s
+/// (`swing_knee_rate_at_heel_strike_radps`; active at any plan): the soft row's squared hinge
+/// carries the terminal knee rate's sensitivity into the objective's gradient.
+#[test]
+fn single_support_derivatives_with_the_knee_rate_bound() {
+    let (error, at) = single_support_error(|c| {
+        c.constraints.swing_knee_rate_at_heel_strike_radps = 0.01;
+    });
+    eprintln!("single support, knee rate bound: worst relative error {error:.2e} ({at})");
+    assert!(error < 1e-6, "{error:e}: {at}");
+}
+
 /// The same single support with the foot-placement cost on and its limit at −1 step length
 /// (so that the hinge is active at any plan: the swing heel is never a step behind the COM):
 /// its gradient combines the heel's and the COM's Jacobians. Weight 1e3: with 1e5 the active

@@ -495,6 +495,17 @@ pub struct ConstraintSettings {
     /// five, 14 with 1.0 and Subject 4 normal all five, 11 with 0.5 (docs/mpc.md). The
     /// faithful preset has no such bound (5.0).
     pub heel_strike_speed_mps: f64,
+    /// Largest angular speed of the swing knee at heel strike (rad/s, either direction), a
+    /// soft row; 0 = off. In normal gait the knee reaches initial contact nearly extended
+    /// with its extension braked by the hamstrings in terminal swing, and starts to flex
+    /// (loading response) only after contact (Perry & Burnfield 2010, ch. 4; Winter 2009,
+    /// ch. 4): its rate at contact is a few rad/s at most. Without a bound a plan may snap
+    /// the knee into hyperextension at 13 rad/s as the heel lands (Subject 2 AFO's first
+    /// left heel strike: the heel bounced off after 2 ms and the double support that
+    /// followed stood on the right toe alone). Off by default: with 10 rad/s the twelve
+    /// inputs' five-stride runs walked 241 strides against 258 (docs/mpc.md, stop 28).
+    #[serde(default)]
+    pub swing_knee_rate_at_heel_strike_radps: f64,
     /// How far below the ground a single support's plan puts the swing heel at its end (m).
     /// The plant registers heel strike when the heel crosses the ground; a plan that ends
     /// with the heel exactly there leaves the strike to millimetres of model error (the
@@ -686,6 +697,7 @@ impl MpcConfig {
                 swing_knee_flexion_max_deg: 0.0,
                 swing_ankle_range_deg: any_ankle_angle(),
                 heel_strike_speed_mps: 1.0,
+                swing_knee_rate_at_heel_strike_radps: 0.0,
                 heel_strike_depth_m: 0.004,
                 toe_off_rule: ToeOffRule::LagToeUnloadedLeadToeDown,
                 joint_limits: true,
@@ -902,7 +914,7 @@ impl MpcConfig {
     /// [`MpcConfig::validate`] checks them. Two lower bounds depend on the configuration's own
     /// `mpc.internal_step_s`.
     #[rustfmt::skip]
-    fn decimal_ranges(&self) -> [(&'static str, f64, f64, f64, &'static str); 54] {
+    fn decimal_ranges(&self) -> [(&'static str, f64, f64, f64, &'static str); 55] {
         let (m, p, c) = (&self.mpc, &self.pd, &self.constraints);
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
         [
@@ -956,6 +968,7 @@ impl MpcConfig {
             ("constraints.late_stance_window_s", c.late_stance_window_s, 0.0, 0.3, "s"),
             ("constraints.friction_coefficient", c.friction_coefficient, 0.05, 3.0, ""),
             ("constraints.heel_strike_speed_mps", c.heel_strike_speed_mps, 0.0, 5.0, "m/s"),
+            ("constraints.swing_knee_rate_at_heel_strike_radps", c.swing_knee_rate_at_heel_strike_radps, 0.0, 50.0, "rad/s"),
             ("constraints.ground_tolerance_m", c.ground_tolerance_m, 0.0, 0.02, "m"),
             ("constraints.heel_strike_depth_m", c.heel_strike_depth_m, 0.0, 0.02, "m"),
             ("constraints.min_step_fraction", c.min_step_fraction, 0.0, 1.0, ""),

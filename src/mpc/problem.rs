@@ -247,6 +247,13 @@ enum RowSpec {
         sign: f64,
         bound: f64,
     },
+    /// `sign·θ̇_joint(t_node) − bound ≤ 0` (rad/s; a soft heel strike of the swing knee).
+    JointRateBound {
+        node: usize,
+        joint: usize,
+        sign: f64,
+        bound: f64,
+    },
     /// `t_switch − T + margin ≤ 0`.
     SwitchBeforeEnd,
     /// `Σ λ_later − Σ λ_earlier ≤ 0`: the lag foot unloads monotonically in double support.
@@ -272,6 +279,7 @@ impl RowSpec {
                 | RowSpec::StanceHeelAbove { .. }
                 | RowSpec::ToeDownHeight { .. }
                 | RowSpec::VelocityBound { .. }
+                | RowSpec::JointRateBound { .. }
                 | RowSpec::Unloading { .. }
                 | RowSpec::VelocityAt { .. }
         )
@@ -622,6 +630,17 @@ impl<'a> MpcProblem<'a> {
                     sign: -1.0,
                     bound: v,
                 });
+                let knee_rate = c.swing_knee_rate_at_heel_strike_radps;
+                if knee_rate > 0.0 {
+                    for sign in [1.0, -1.0] {
+                        ineq.push(RowSpec::JointRateBound {
+                            node: last,
+                            joint: joint_index(JointKind::Knee, swing),
+                            sign,
+                            bound: knee_rate,
+                        });
+                    }
+                }
             }
             PeriodKind::DoubleSupport => {
                 let lag = unloading_foot.expect("double support has a lag foot");
@@ -1669,6 +1688,27 @@ impl<'a> MpcProblem<'a> {
             }
             RowSpec::VelocityAt { node, point } => {
                 self.point_velocity(*node, *point, 1, derivatives)
+            }
+            RowSpec::JointRateBound {
+                node,
+                joint,
+                sign,
+                bound,
+            } => {
+                let i = NQ + coordinate_of_joint(*joint);
+                let g = if derivatives {
+                    self.rollout
+                        .dstate(*node, i)
+                        .iter()
+                        .map(|v| sign * v)
+                        .collect()
+                } else {
+                    Vec::new()
+                };
+                Row {
+                    value: sign * self.rollout.states[*node][i] - bound,
+                    gradient: g,
+                }
             }
             RowSpec::SwitchBeforeEnd => {
                 let ho = self.switch_column().expect("switch column");
