@@ -57,8 +57,9 @@ pub(crate) fn row_dots(matrix: &[f64], n: usize, v: &[f64], out: &mut [f64]) {
     }
 }
 
-/// The non-zero pattern of a row of length n ≤ 64·GRAM_BLOCK in blocks of [`GRAM_BLOCK`]
-/// columns: bit b is set when one of columns GRAM_BLOCK·b .. GRAM_BLOCK·(b + 1) is non-zero.
+/// The non-zero pattern of a row in blocks of [`GRAM_BLOCK`] columns: bit b is set when one of
+/// columns GRAM_BLOCK·b .. GRAM_BLOCK·(b + 1) is non-zero. The blocks beyond the 64 a word
+/// holds (rows longer than 64·GRAM_BLOCK = 256) count as non-zero: they are never skipped.
 pub(crate) type BlockPattern = u64;
 
 /// Width of the blocks of [`weighted_gram_add`] and [`BlockPattern`].
@@ -67,7 +68,7 @@ pub(crate) const GRAM_BLOCK: usize = 4;
 /// The [`BlockPattern`] of `row`.
 pub(crate) fn block_pattern(row: &[f64]) -> BlockPattern {
     let mut pattern = 0;
-    for (b, block) in row.chunks(GRAM_BLOCK).enumerate() {
+    for (b, block) in row.chunks(GRAM_BLOCK).take(PATTERN_BLOCKS).enumerate() {
         if block.iter().any(|&v| v != 0.0) {
             pattern |= 1 << b;
         }
@@ -75,13 +76,18 @@ pub(crate) fn block_pattern(row: &[f64]) -> BlockPattern {
     pattern
 }
 
+/// Blocks a [`BlockPattern`] records.
+const PATTERN_BLOCKS: usize = BlockPattern::BITS as usize;
+
+/// Whether block `b` of a row with `pattern` may hold a non-zero (always beyond the recorded
+/// blocks).
 fn has_block(pattern: &BlockPattern, b: usize) -> bool {
-    pattern >> b & 1 == 1
+    b >= PATTERN_BLOCKS || pattern >> b & 1 == 1
 }
 
 /// `M += Σₖ (wₖ aₖ) aₖᵀ` on the lower triangle of the row-major n×n `m`, where aₖ is row k of
 /// the row-major `rows × n` matrix `a`, `scaled` holds the rows wₖ aₖ (same layout) and
-/// `patterns` the rows' [`BlockPattern`]s (n ≤ 64·GRAM_BLOCK).
+/// `patterns` the rows' [`BlockPattern`]s.
 ///
 /// Each entry adds its terms in the order of k, one product (wₖ aₖᵢ)·aₖⱼ at a time, so the
 /// result is the same to the bit as the row-by-row rank-one updates `M[i][j] += (wₖ aₖᵢ)·aₖⱼ`
@@ -98,7 +104,7 @@ pub(crate) fn weighted_gram_add(
     scaled: &[f64],
     patterns: &[BlockPattern],
 ) {
-    debug_assert!(n <= 64 * GRAM_BLOCK && m.len() >= n * n);
+    debug_assert!(m.len() >= n * n);
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
@@ -371,8 +377,12 @@ mod tests {
     #[test]
     fn weighted_gram_blocks_match_the_rank_one_updates() {
         let mut uniform = seeded_uniform(17);
-        for n in 1..=13 {
-            for rows in [0, 1, 5, 12] {
+        // Rows beyond a pattern's 64 blocks too (n > 256: those blocks are never skipped).
+        for (n, row_counts) in (1..=13)
+            .map(|n| (n, &[0, 1, 5, 12][..]))
+            .chain([(257, &[3][..]), (262, &[5][..])])
+        {
+            for &rows in row_counts {
                 let mut a: Vec<f64> = (0..rows * n).map(|_| uniform()).collect();
                 let weights: Vec<f64> = (0..rows)
                     .map(|k| if k == 3 { 0.0 } else { uniform() + 0.5 })
@@ -384,6 +394,10 @@ mod tests {
                     // A zero block of columns (the row's pattern skips it).
                     let start = (k % n / GRAM_BLOCK) * GRAM_BLOCK;
                     a[k * n + start..k * n + (start + GRAM_BLOCK).min(n)].fill(0.0);
+                    if n > 256 {
+                        // A zero block the pattern does not record.
+                        a[k * n + 256..k * n + 260.min(n)].fill(0.0);
+                    }
                 }
                 let scaled: Vec<f64> = (0..rows * n).map(|e| weights[e / n] * a[e]).collect();
                 let patterns: Vec<BlockPattern> = a.chunks_exact(n).map(block_pattern).collect();

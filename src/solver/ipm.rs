@@ -59,7 +59,7 @@
 //! Nothing is allocated after [`DenseIpm::new`].
 
 use super::dense::{
-    BlockPattern, GRAM_BLOCK, block_pattern, cholesky_in_place, dot, row_dots, weighted_gram_add,
+    BlockPattern, block_pattern, cholesky_in_place, dot, row_dots, weighted_gram_add,
 };
 use std::time::Instant;
 
@@ -264,11 +264,6 @@ impl DenseIpm {
     /// Buffers for n variables, m_e equalities and m_i inequalities.
     pub(crate) fn new(n: usize, equalities: usize, inequalities: usize) -> Self {
         let rows = 2 * equalities + inequalities;
-        assert!(
-            n <= 64 * GRAM_BLOCK,
-            "the dense interior point takes at most {} variables",
-            64 * GRAM_BLOCK
-        );
         let v = |len: usize| vec![0.0; len];
         Self {
             n,

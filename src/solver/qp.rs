@@ -869,12 +869,13 @@ mod tests {
     /// The dense interior point solves the same QPs as Clarabel: the step (unique, H
     /// positive definite), the elastic slacks and the multipliers (λ, μ, the net box
     /// multipliers, those of the slacks' bounds) agree to 1e-6 relative, in the penalty and
-    /// the feasibility variant, with and without screening.
+    /// the feasibility variant, with and without screening. Also for 270 variables, beyond the
+    /// 256 columns a row's block pattern records.
     #[test]
     fn dense_interior_point_matches_clarabel() {
-        let dims = NlpDims::new(12, 2, 40);
         let mut rng = Lcg(7);
-        for trial in 0..12 {
+        let cases = (0..12).map(|trial| (trial, NlpDims::new(12, 2, 40)));
+        for (trial, dims) in cases.chain([(12, NlpDims::new(270, 2, 60))]) {
             let penalty = [1.0, 1e2, 1e4][trial % 3];
             let seed = rng.0;
             let mut solutions = Vec::new();
@@ -920,13 +921,19 @@ mod tests {
             }
             let ((z_ref, mu_ref), lambda_ref, feasible_ref) = &solutions[0];
             let scale = 1.0 + penalty;
+            // The stopping tests are relative to norms that grow with n (H's entries are sums
+            // of n products), so the agreement is too.
+            let size = (dims.variables as f64 / 12.0).max(1.0);
             for ((z, mu), lambda, feasible) in &solutions[1..] {
                 for (a, b) in z.iter().zip(z_ref) {
-                    assert!((a - b).abs() < 1e-6, "trial {trial}: primal {a} vs {b}");
+                    assert!(
+                        (a - b).abs() < 1e-6 * size,
+                        "trial {trial}: primal {a} vs {b}"
+                    );
                 }
                 for (a, b) in mu.iter().zip(mu_ref).chain(lambda.iter().zip(lambda_ref)) {
                     assert!(
-                        (a - b).abs() < 1e-6 * scale,
+                        (a - b).abs() < 1e-6 * scale * size,
                         "trial {trial}: dual {a} vs {b}"
                     );
                 }
@@ -934,8 +941,10 @@ mod tests {
                     (feasible - feasible_ref).abs() < 1e-6 * (1.0 + feasible_ref),
                     "trial {trial}: infeasibility {feasible} vs {feasible_ref}"
                 );
+                // With 12 variables the random rows 0, 7, … cannot all hold in the box (the
+                // feasibility QP has work to do); 270 variables may satisfy them all.
                 assert!(
-                    *feasible_ref > 1.0,
+                    *feasible_ref > 1.0 || dims.variables > 12,
                     "the random rows 0, 7, … cannot all hold"
                 );
             }
