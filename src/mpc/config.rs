@@ -14,7 +14,8 @@
 //! the field, the value and the allowed range.
 
 use crate::solver::QpMethod;
-use crate::subject::{InputError, InputErrorKind, SourceContext, check_range, format_range};
+use crate::subject::tomlpath::name_the_fields_range;
+use crate::subject::{InputError, InputErrorKind, SourceContext, check_range};
 use serde::{Deserialize, Serialize};
 
 /// Which torque parameterisation the MPC joints use.
@@ -758,36 +759,21 @@ impl MpcConfig {
     /// Parses configuration text: the preset it names (default `default`) with the file's
     /// fields over it; `file` names it in errors.
     pub fn parse(file: &str, text: &str) -> Result<Self, InputError> {
+        Self::parse_once(file, text, true)
+    }
+
+    /// [`parse`](Self::parse); with `retry`, an integer too long for TOML is read again once
+    /// to name its field's own range, in the file's preset and with the file's other values
+    /// (`name_the_fields_range`, as for subject and condition files).
+    fn parse_once(file: &str, text: &str, retry: bool) -> Result<Self, InputError> {
         let ctx = SourceContext::new(file, text);
         if text.trim().is_empty() {
             return Err(InputError::new(file, InputErrorKind::Empty));
         }
         let user: toml::Table = toml::from_str(text).map_err(|e| {
-            let error = ctx.toml_error(&e);
-            // An integer too long for TOML: name the field's own range when it has one (a
-            // decimal field's as the default preset has it).
-            let Some(field) = error.field.clone() else {
-                return error;
-            };
-            if error.kind != InputErrorKind::OutOfRange {
-                return error;
-            }
-            let allowed = match whole_number_range(&field) {
-                Some(_) => Some(whole_number_allowed(&field)),
-                None => Self::default_preset()
-                    .decimal_ranges()
-                    .into_iter()
-                    .find(|range| *range.0 == *field)
-                    .map(|(_, _, lowest, highest, unit)| format_range(lowest, highest, unit)),
-            };
-            match allowed {
-                Some(allowed) => {
-                    let mut error = error.allowed(allowed);
-                    error.detail = None;
-                    error
-                }
-                None => error,
-            }
+            name_the_fields_range(text, ctx.toml_error(&e), retry, |retried| {
+                Self::parse_once(file, retried, false)
+            })
         })?;
         let preset_name = match user.get("configuration") {
             None => "default".to_string(),
@@ -1379,6 +1365,27 @@ mod tests {
         let user = "configuration = \"default\"\n[mpc]\nstep_iterations = 5\n";
         let parsed = MpcConfig::parse("mine.toml", user).unwrap();
         assert!(parsed.fields_left_to_defaults(user).is_empty());
+    }
+
+    /// An integer too long for TOML names its field's range as the file's own values make it:
+    /// the control window's lower bound is the file's internal step (10 ms here, not the
+    /// default's 5 ms), and the faithful preset's file is read as the faithful preset.
+    #[test]
+    fn a_too_long_integer_names_the_range_of_the_files_own_values() {
+        let text = "[mpc]\ninternal_step_s = 0.01\ncontrol_window_s = 100000000000000000000\n";
+        let e = MpcConfig::parse("x.toml", text).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("mpc.control_window_s"));
+        assert_eq!(e.line, Some(3));
+        assert_eq!(e.value.as_deref(), Some("100000000000000000000"));
+        let message = e.to_string();
+        assert!(message.contains("0.01..=0.2 s"), "{message}");
+        let text =
+            "configuration = \"faithful\"\n[mpc]\nstep_iterations = -100000000000000000000\n";
+        let message = MpcConfig::parse("x.toml", text).unwrap_err().to_string();
+        assert!(
+            message.contains("mpc.step_iterations") && message.contains("1..=1000"),
+            "{message}"
+        );
     }
 
     #[test]

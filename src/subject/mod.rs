@@ -26,7 +26,7 @@ pub mod names;
 pub mod normative;
 pub mod parameters;
 mod show;
-mod tomlpath;
+pub(crate) mod tomlpath;
 
 use std::sync::OnceLock;
 
@@ -44,7 +44,7 @@ pub use convention::{
     model_to_clinical_deg,
 };
 pub use error::{InputError, InputErrorKind};
-pub(crate) use error::{SourceContext, check_range, format_range};
+pub(crate) use error::{SourceContext, check_range};
 pub use names::{Joint, Segment, SegmentKind, Side};
 pub use normative::AngleSource;
 pub use parameters::{
