@@ -59,7 +59,7 @@ fn cycles() -> JointAngleCycles {
         right: [curve(0.0, hip), curve(0.0, knee), curve(0.0, ankle)],
         left: [curve(3.0, hip), curve(3.0, knee), curve(3.0, ankle)],
         toe_off_pct: [61.0, 63.0],
-        right_wrapped: false,
+        right_seam_pct: None,
     }
 }
 
@@ -75,6 +75,26 @@ fn joint_angles_writes_png_and_svg() {
     )
     .unwrap();
     assert_eq!(check_files(&stem, &written), (900, 1000));
+}
+
+/// A right cycle wrapped around one stride: the right curves break at the seam, which is
+/// marked (the figure still has the standard size).
+#[test]
+fn joint_angles_mark_a_wrapped_right_cycle() {
+    let dir = out_dir("joint_angles_wrapped");
+    let stem = dir.join("wrapped");
+    let mut c = cycles();
+    c.right_seam_pct = Some(50.4);
+    for curve in &mut c.right {
+        for value in &mut curve[51..] {
+            *value += 10.0;
+        }
+    }
+    let written =
+        plots::joint_angles(&stem, &c, angle_bands(AngleSource::Winter), "Wrapped").unwrap();
+    assert_eq!(check_files(&stem, &written), (900, 1000));
+    let svg = std::fs::read_to_string(stem.with_extension("svg")).unwrap();
+    assert!(svg.contains("Right wraps at 50 % (one stride)"));
 }
 
 #[test]
@@ -97,7 +117,7 @@ fn joint_angles_skip_nan_and_empty_data() {
         right: Default::default(),
         left: Default::default(),
         toe_off_pct: [f64::NAN; 2],
-        right_wrapped: false,
+        right_seam_pct: None,
     };
     let stem = dir.join("empty");
     let written = plots::joint_angles(&stem, &empty, angle_bands(AngleSource::Winter), "").unwrap();
@@ -123,6 +143,10 @@ fn joint_moments_writes_png_and_svg() {
         &pct,
         [&hip, &knee, &ankle],
         [&short_left, &knee, &ankle],
+        plots::CycleMarks {
+            toe_off_pct: [60.0, f64::NAN],
+            right_seam_pct: Some(50.4),
+        },
         moment_bands(),
         "Joint moments",
     )

@@ -171,13 +171,20 @@ pub struct JointAngleCycles {
     pub left: [Vec<f64>; 3],
     /// Toe-off of each side, % of its own cycle (right, left).
     pub toe_off_pct: [f64; 2],
-    /// Whether the right cycle wrapped around the stride (one stride only: the right cycle
-    /// runs from right HS to the stride's end and continues from its start, which assumes a
-    /// periodic gait).
-    pub right_wrapped: bool,
+    /// Where the right cycle wraps around the stride (% of the right cycle), if it does: with
+    /// one stride only, the right cycle runs from right HS to the stride's end and continues
+    /// from the stride's start, which assumes a periodic gait. The curves step there by the
+    /// difference between the stride's end and start states (not a motion: the plots break
+    /// the line at the seam).
+    pub right_seam_pct: Option<f64>,
 }
 
 impl JointAngleCycles {
+    /// Whether the right cycle wraps around the stride (see [`Self::right_seam_pct`]).
+    pub fn right_wrapped(&self) -> bool {
+        self.right_seam_pct.is_some()
+    }
+
     /// The curve of `side`'s `joint`.
     pub fn curve(&self, side: Side, joint: JointKind) -> &[f64] {
         let index = JointKind::ALL
@@ -239,6 +246,8 @@ pub fn joint_angle_cycles(
     let right_next_hs = strides.get(1).map(|s| s.event_times_s[1]);
     let right_wrapped = right_next_hs.is_none();
     let right_cycle = right_next_hs.map(|t| t - right_hs).unwrap_or(cycle);
+    let right_seam_pct =
+        right_wrapped.then(|| 100.0 * (first.start_s + cycle - right_hs) / right_cycle);
     let curve = |side: Side, joint: JointKind| -> Vec<f64> {
         let coordinate = 3
             + 3 * usize::from(side == Side::Left)
@@ -287,7 +296,7 @@ pub fn joint_angle_cycles(
         right,
         left,
         toe_off_pct: [right_to_pct, left_to_pct],
-        right_wrapped,
+        right_seam_pct,
     })
 }
 

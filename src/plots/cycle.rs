@@ -20,6 +20,18 @@ struct Panel<'a> {
     band: &'a Band,
 }
 
+/// The events marked on a %GC figure.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CycleMarks {
+    /// Toe-off of the right and left side, % of each side's own cycle (a vertical line in the
+    /// side's colour; a non-finite value is not drawn).
+    pub toe_off_pct: [f64; 2],
+    /// Where a right cycle wrapped around a single stride joins the stride's end to its start
+    /// (% of the right cycle; `JointAngleCycles::right_seam_pct`): the right curves break
+    /// there and a dotted grey line marks it.
+    pub right_seam_pct: Option<f64>,
+}
+
 /// Three stacked %GC panels.
 struct CycleFigure<'a> {
     title: &'a str,
@@ -27,8 +39,7 @@ struct CycleFigure<'a> {
     band_label: &'static str,
     percent_gc: &'a [f64],
     panels: [Panel<'a>; 3],
-    /// Toe-off of the right and left side (%GC), if drawn.
-    toe_off_pct: Option<[f64; 2]>,
+    marks: CycleMarks,
 }
 
 const X_RANGE: Range<f64> = 0.0..100.0;
@@ -106,25 +117,55 @@ impl CycleFigure<'_> {
             None,
         )?;
 
+        let seam = self.marks.right_seam_pct.filter(|s| s.is_finite());
         for (side, curve, colour, index) in [
             ("Right", panel.right, draw::RIGHT, 0),
             ("Left", panel.left, draw::LEFT, 1),
         ] {
-            let toe_off = self.toe_off_pct.map(|t| t[index]);
-            let label = match toe_off {
-                Some(t) if t.is_finite() => format!("{side} (toe-off {t:.0} %)"),
-                _ => side.to_string(),
+            let toe_off = self.marks.toe_off_pct[index];
+            let label = if toe_off.is_finite() {
+                format!("{side} (toe-off {toe_off:.0} %)")
+            } else {
+                side.to_string()
             };
-            if let Some(t) = toe_off {
-                draw::draw_vertical(&mut chart, t, &X_RANGE, &y_range, colour.stroke_width(1))?;
+            draw::draw_vertical(
+                &mut chart,
+                toe_off,
+                &X_RANGE,
+                &y_range,
+                colour.stroke_width(1),
+            )?;
+            // The right curve breaks at its seam: a gap, not a line across the jump.
+            let seam_here = if index == 0 { seam } else { None };
+            let points = self.percent_gc.iter().copied().zip(curve.iter().copied());
+            let mut broken = Vec::with_capacity(curve.len() + 1);
+            let mut before = true;
+            for (pct, value) in points {
+                if let Some(s) = seam_here
+                    && before
+                    && pct > s
+                {
+                    broken.push((s, f64::NAN));
+                    before = false;
+                }
+                broken.push((pct, value));
             }
             draw::draw_curve(
                 &mut chart,
-                self.percent_gc.iter().copied().zip(curve.iter().copied()),
+                broken,
                 &X_RANGE,
                 colour.stroke_width(2),
                 Some(&label),
             )?;
+        }
+        if let Some(s) = seam {
+            let style = draw::BAND_MEAN.stroke_width(1);
+            if draw::draw_dotted_vertical(&mut chart, s, &X_RANGE, &y_range, style)? {
+                chart
+                    .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
+                    .label(format!("Right wraps at {s:.0} % (one stride)"))
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], style));
+            }
         }
         if legend {
             draw::draw_legend(&mut chart, SeriesLabelPosition::UpperMiddle)?;
@@ -169,14 +210,18 @@ pub fn joint_angles(
                 band: &bands.ankle_dorsiflexion,
             },
         ],
-        toe_off_pct: Some(cycles.toe_off_pct),
+        marks: CycleMarks {
+            toe_off_pct: cycles.toe_off_pct,
+            right_seam_pct: cycles.right_seam_pct,
+        },
     };
     write_both(stem, &figure)
 }
 
 /// Joint moments over the gait cycle, laid out as [`joint_angles`]: three stacked panels (hip,
 /// knee, ankle; N·m/kg against % gait cycle 0..100), right red, left blue, the normative band of
-/// `bands` (Schwartz 2008) shaded grey with its mean line, and a legend (no toe-off lines).
+/// `bands` (Schwartz 2008) shaded grey with its mean line, each side's toe-off and a wrapped
+/// right cycle's seam as in [`joint_angles`] (`marks`), and a legend.
 ///
 /// `right` and `left` are the hip, knee and ankle curves at the `percent_gc` samples (a curve
 /// shorter than `percent_gc` is drawn over its own length), already divided by body mass and in
@@ -188,6 +233,7 @@ pub fn joint_moments(
     percent_gc: &[f64],
     right: [&[f64]; 3],
     left: [&[f64]; 3],
+    marks: CycleMarks,
     bands: &MomentBands,
     title: &str,
 ) -> Result<Vec<PathBuf>, PlotError> {
@@ -216,7 +262,7 @@ pub fn joint_moments(
                 band: &bands.ankle_dorsiflexor,
             },
         ],
-        toe_off_pct: None,
+        marks,
     };
     write_both(stem, &figure)
 }

@@ -279,6 +279,27 @@ pub(super) fn draw_vertical<DB: DrawingBackend>(
     Ok(true)
 }
 
+/// Draw a dotted vertical line (40 dashes) at `x` across `y_range`, if `x` is finite and
+/// inside `x_range`; returns whether it was drawn.
+pub(super) fn draw_dotted_vertical<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    x: f64,
+    x_range: &Range<f64>,
+    y_range: &Range<f64>,
+    style: ShapeStyle,
+) -> Result<bool, DrawFailure> {
+    if !(x.is_finite() && x >= x_range.start && x <= x_range.end) {
+        return Ok(false);
+    }
+    const DASHES: usize = 40;
+    let step = (y_range.end - y_range.start) / (2 * DASHES) as f64;
+    chart.draw_series((0..DASHES).map(|k| {
+        let y0 = y_range.start + (2 * k) as f64 * step;
+        PathElement::new(vec![(x, y0), (x, y0 + step)], style)
+    }))?;
+    Ok(true)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

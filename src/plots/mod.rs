@@ -28,7 +28,7 @@ mod stick;
 
 use std::path::{Path, PathBuf};
 
-pub use cycle::{joint_angles, joint_moments};
+pub use cycle::{CycleMarks, joint_angles, joint_moments};
 pub use forces::ground_reaction_forces;
 pub use scatter::{XAxis, scatter};
 pub use series::{line_plot, time_series};

@@ -69,6 +69,13 @@ impl CycleTiming {
         })
     }
 
+    /// Where a wrapped right cycle joins the stride's end to its start (% of the right cycle).
+    pub fn right_seam_pct(&self) -> Option<f64> {
+        self.right_wrapped.then(|| {
+            100.0 * (self.stride_start + self.stride_cycle - self.right_start) / self.right_cycle
+        })
+    }
+
     /// The time (s) at `pct` % of `side`'s cycle.
     pub fn time(&self, side: Side, pct: f64) -> f64 {
         match side {

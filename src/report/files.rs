@@ -557,7 +557,7 @@ pub(crate) fn parse_joint_angles(path: &Path, text: &str) -> Result<JointAngleCy
         right: [hr, kr, ar],
         left: [hl, kl, al],
         toe_off_pct: [f64::NAN; 2],
-        right_wrapped: false,
+        right_seam_pct: None,
     })
 }
 

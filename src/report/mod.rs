@@ -213,7 +213,7 @@ pub fn build(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
         Some(mut cycles) => {
             if let Some(t) = &timing {
                 cycles.toe_off_pct = t.toe_off_pct;
-                cycles.right_wrapped = t.right_wrapped;
+                cycles.right_seam_pct = t.right_seam_pct();
             }
             let title = format!("Joint angles — {who} (first gait cycle)");
             let files =
@@ -251,6 +251,10 @@ pub fn build(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
                 &pct,
                 [&right[0], &right[1], &right[2]],
                 [&left[0], &left[1], &left[2]],
+                plots::CycleMarks {
+                    toe_off_pct: t.toe_off_pct,
+                    right_seam_pct: t.right_seam_pct(),
+                },
                 moment_bands(),
                 &title,
             )

@@ -309,7 +309,7 @@ fn summary_json(prepared: &Prepared, outcome: &Outcome) -> String {
         },
         angle_comparison_source: crate::subject::AngleSource::Winter.citation(),
         angle_comparison: &outcome.comparisons,
-        right_cycle_wrapped: outcome.cycles.as_ref().map(|c| c.right_wrapped),
+        right_cycle_wrapped: outcome.cycles.as_ref().map(|c| c.right_wrapped()),
         continuity: Continuity {
             max_state_jump: outcome.result.max_state_jump,
         },
