@@ -516,6 +516,61 @@ fn two_simulations_write_the_same_run_folder() {
             _ => assert!(a == b, "{name} differs between two runs of the same inputs"),
         }
     }
+    // The command in the second line of a run's config.toml repeats the run to the bit.
+    let config = outs[0].join("config.toml");
+    let text = std::fs::read_to_string(&config).unwrap();
+    let command = text.lines().nth(1).expect("a second line");
+    let words: Vec<&str> = command
+        .strip_prefix("# Repeat it: gait ")
+        .unwrap_or_else(|| panic!("{command}"))
+        .split_whitespace()
+        .map(|w| {
+            if w == "config.toml" {
+                config.to_str().unwrap()
+            } else {
+                w
+            }
+        })
+        .collect();
+    let gait = |args: &[&str], out: &Path| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_gait"))
+            .args(args)
+            .args(["--no-plots", "-q", "--out"])
+            .arg(out)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("gait runs")
+    };
+    let replay = gait(&words, &tmp.join("replay"));
+    assert!(replay.status.success(), "{command}");
+    assert!(
+        replay.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&replay.stderr)
+    );
+    let trajectory = |dir: &Path| std::fs::read(dir.join("trajectory.csv")).unwrap();
+    assert!(trajectory(&tmp.join("replay")) == trajectory(&outs[0]));
+    // Replayed with another subject, it warns (here before refusing the output folder, a
+    // file, so that nothing runs).
+    let file = tmp.join("a-file");
+    std::fs::write(&file, "").unwrap();
+    let other = gait(
+        &[
+            "simulate",
+            "--subject",
+            "subject1",
+            "--config",
+            words[words.len() - 1],
+        ],
+        &file,
+    );
+    let stderr = String::from_utf8_lossy(&other.stderr);
+    assert_eq!(other.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("is the resolved configuration of a run of subject subject2")
+            && stderr.contains("this run is subject subject1"),
+        "{stderr}"
+    );
     std::fs::remove_dir_all(&tmp).unwrap();
 }
 

@@ -6,7 +6,7 @@ pub mod report;
 pub mod simulate;
 pub mod study;
 
-use gaitmpc::mpc::MpcConfig;
+use gaitmpc::mpc::{MpcConfig, ResolvedRun};
 use gaitmpc::subject::{InputError, ParameterOptions};
 use std::process::ExitCode;
 
@@ -43,17 +43,49 @@ impl From<InputError> for CliError {
     }
 }
 
-/// The configuration `--config` names, with its warnings printed on stderr, or the default
-/// preset without one.
-pub fn load_config(path: Option<&std::path::Path>) -> Result<MpcConfig, CliError> {
+/// The configuration `--config` names, with its warnings printed on stderr, and the run it
+/// was resolved for when it is a run folder's `config.toml`; the default preset without one.
+pub fn load_config(
+    path: Option<&std::path::Path>,
+) -> Result<(MpcConfig, Option<ResolvedRun>), CliError> {
     let Some(path) = path else {
-        return Ok(MpcConfig::default_preset());
+        return Ok((MpcConfig::default_preset(), None));
     };
-    let (config, warnings) = MpcConfig::load_with_warnings(&path.to_string_lossy())?;
+    let (config, warnings, resolved_run) = MpcConfig::load_with_warnings(&path.to_string_lossy())?;
     for warning in warnings {
         eprintln!("warning: {warning}");
     }
-    Ok(config)
+    Ok((config, resolved_run))
+}
+
+/// The warning for a run's resolved configuration (`config`, from `path`) replayed with
+/// another subject, condition or stride count than its run's: its `[targets]` are that run's.
+pub fn replay_mismatch(
+    path: &std::path::Path,
+    resolved: &ResolvedRun,
+    config: &MpcConfig,
+    run: &ResolvedRun,
+) -> Option<String> {
+    if resolved == run {
+        return None;
+    }
+    let targets = &config.targets;
+    let number =
+        |v: Option<f64>, unit: &str| v.map_or("–".to_string(), |v| format!("{v} {unit}"));
+    Some(format!(
+        "{} is the resolved configuration of a run of subject {}, condition {}, {} stride(s); \
+         this run is subject {}, condition {}, {} stride(s), and takes that run's targets (step \
+         length {}, speed {}); the file's second line gives the command that repeats its run",
+        path.display(),
+        resolved.subject,
+        resolved.condition,
+        resolved.strides,
+        run.subject,
+        run.condition,
+        run.strides,
+        number(targets.step_length_m, "m"),
+        number(targets.speed_mps, "m/s"),
+    ))
 }
 
 /// `gait subject show FILE`.

@@ -1,6 +1,7 @@
 //! `gait simulate`.
 
 use super::CliError;
+use gaitmpc::mpc::ResolvedRun;
 use gaitmpc::run::{self, Inputs, RunStatus};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -39,7 +40,17 @@ pub struct SimulateArgs {
 pub fn load_inputs(args: &SimulateArgs) -> Result<(Inputs, PathBuf), CliError> {
     let subject = gaitmpc::subject::load_subject(&args.subject)?;
     let condition = gaitmpc::subject::load_condition(&args.condition)?;
-    let config = super::load_config(args.config.as_deref())?;
+    let (config, resolved_run) = super::load_config(args.config.as_deref())?;
+    if let (Some(path), Some(resolved)) = (&args.config, &resolved_run) {
+        let run = ResolvedRun {
+            subject: subject.id.clone(),
+            condition: condition.name.clone(),
+            strides: args.strides as usize,
+        };
+        if let Some(warning) = super::replay_mismatch(path, resolved, &config, &run) {
+            eprintln!("warning: {warning}");
+        }
+    }
     let out = match &args.out {
         Some(dir) => dir.clone(),
         None => run::default_run_dir(&subject.id, &condition.name),

@@ -59,7 +59,7 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
         StudyArg::Laguerre => StudyKind::Laguerre,
         StudyArg::Strides => StudyKind::Strides,
     };
-    let base = super::load_config(args.config.as_deref())?;
+    let (base, _) = super::load_config(args.config.as_deref())?;
     let jobs = args.jobs.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get().min(256))

@@ -546,6 +546,44 @@ pub struct Targets {
 /// `run::config_toml` writes it).
 pub const RESOLVED_HEADER: &str = "# Resolved MPC configuration of this run";
 
+/// The run a resolved configuration was written for, as its first line names it:
+/// `RESOLVED_HEADER (subject S, condition C, N stride(s)), written by gait X.`
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ResolvedRun {
+    /// The subject's id.
+    pub subject: String,
+    /// The condition's name.
+    pub condition: String,
+    /// Strides requested.
+    pub strides: usize,
+}
+
+impl ResolvedRun {
+    /// The first line of a run's `config.toml` (without the line break), written by gait
+    /// `version`.
+    pub fn header_line(&self, version: &str) -> String {
+        format!(
+            "{RESOLVED_HEADER} (subject {}, condition {}, {} stride(s)), written by gait {version}.",
+            self.subject, self.condition, self.strides
+        )
+    }
+
+    /// The run named by the first line of `text`, when it is a resolved configuration's
+    /// (`header_line`'s form; the version part may be absent, as before 0.3.0).
+    pub fn from_text(text: &str) -> Option<ResolvedRun> {
+        let rest = text.lines().next()?.strip_prefix(RESOLVED_HEADER)?;
+        let inner = rest.strip_prefix(" (subject ")?;
+        let (subject, inner) = inner.split_once(", condition ")?;
+        let (condition, inner) = inner.split_once(", ")?;
+        let (strides, _) = inner.split_once(" stride(s))")?;
+        Some(ResolvedRun {
+            subject: subject.to_string(),
+            condition: condition.to_string(),
+            strides: strides.parse().ok()?,
+        })
+    }
+}
+
 /// The version in a resolved configuration's first line ("… written by gait X."), if any.
 fn written_by(text: &str) -> Option<&str> {
     let first = text.lines().next()?;
@@ -845,13 +883,16 @@ impl MpcConfig {
 
     /// Reads a configuration file, with a warning when it is a run's resolved configuration
     /// (see [`fields_left_to_defaults`](Self::fields_left_to_defaults)) that leaves fields
-    /// to this version's defaults.
-    pub fn load_with_warnings(path: &str) -> Result<(Self, Vec<String>), InputError> {
+    /// to this version's defaults, and the run it names when it is one ([`ResolvedRun`]).
+    pub fn load_with_warnings(
+        path: &str,
+    ) -> Result<(Self, Vec<String>, Option<ResolvedRun>), InputError> {
         let text = crate::subject::read_text(path)?;
         let config = Self::parse(path, &text)?;
+        let resolved_run = ResolvedRun::from_text(&text);
         let missing = config.fields_left_to_defaults(&text);
         if missing.is_empty() {
-            return Ok((config, Vec::new()));
+            return Ok((config, Vec::new(), resolved_run));
         }
         let fields: Vec<&str> = missing.iter().map(|(field, _)| field.as_str()).collect();
         let defaults: Vec<String> = missing
@@ -873,7 +914,7 @@ impl MpcConfig {
             fields.join(", "),
             defaults.join(", ")
         );
-        Ok((config, vec![warning]))
+        Ok((config, vec![warning], resolved_run))
     }
 
     /// The fields that a run folder's `config.toml` (text beginning with
@@ -1365,6 +1406,30 @@ mod tests {
         let user = "configuration = \"default\"\n[mpc]\nstep_iterations = 5\n";
         let parsed = MpcConfig::parse("mine.toml", user).unwrap();
         assert!(parsed.fields_left_to_defaults(user).is_empty());
+    }
+
+    /// A run's `config.toml` names its run in its first line, and that line reads back; the
+    /// form before 0.3.0 (no version) too, and other text names no run.
+    #[test]
+    fn a_resolved_configuration_names_its_run() {
+        let run = ResolvedRun {
+            subject: "subject1".to_string(),
+            condition: "afo_right".to_string(),
+            strides: 5,
+        };
+        let line = run.header_line("9.9.9");
+        assert!(line.starts_with(RESOLVED_HEADER) && line.ends_with("written by gait 9.9.9."));
+        assert_eq!(written_by(&line), Some("9.9.9"));
+        assert_eq!(
+            ResolvedRun::from_text(&format!("{line}\nconfiguration = 1")),
+            Some(run)
+        );
+        let before = format!("{RESOLVED_HEADER} (subject s, condition c, 1 stride(s)).\n");
+        assert_eq!(ResolvedRun::from_text(&before).map(|r| r.strides), Some(1));
+        assert_eq!(
+            ResolvedRun::from_text("configuration = \"default\"\n"),
+            None
+        );
     }
 
     /// An integer too long for TOML names its field's range as the file's own values make it:

@@ -25,8 +25,8 @@ pub mod problem;
 pub mod rollout;
 
 pub use config::{
-    BasisKind, DoubleSupportJoints, MpcConfig, PdSettings, RESOLVED_HEADER, ToeOffRule,
-    VelocityReference,
+    BasisKind, DoubleSupportJoints, MpcConfig, PdSettings, RESOLVED_HEADER, ResolvedRun,
+    ToeOffRule, VelocityReference,
 };
 pub use law::{ControlLaw, JointRoles, LawCommand, Plan, PlannedPath};
 pub use problem::{MpcProblem, PeriodKind, PeriodSetup, PlanDiagnostics, TerminalDiagnostics};

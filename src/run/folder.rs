@@ -10,7 +10,7 @@
 use super::{Outcome, Prepared};
 use crate::actuation::JOINT_NAMES;
 use crate::contact::NP;
-use crate::mpc::{PeriodEnd, PeriodKind, RESOLVED_HEADER, period_label};
+use crate::mpc::{PeriodEnd, PeriodKind, ResolvedRun, period_label};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -466,17 +466,40 @@ pub fn parameters_json(prepared: &Prepared) -> String {
     text
 }
 
-/// The resolved configuration with a header naming the run's subject and condition.
+/// The resolved configuration with a header naming the run's subject, condition and strides
+/// ([`ResolvedRun`]) and the command that repeats the run (a built-in subject or condition
+/// by its name, a file by its path as the run was given it).
 pub fn config_toml(prepared: &Prepared) -> String {
     let inputs = &prepared.inputs;
     let body = toml::to_string(&inputs.config).expect("the configuration serialises");
+    let header = ResolvedRun {
+        subject: inputs.subject.id.clone(),
+        condition: inputs.condition.name.clone(),
+        strides: inputs.strides,
+    }
+    .header_line(env!("CARGO_PKG_VERSION"));
+    let subject = inputs
+        .subject
+        .builtin
+        .map_or_else(|| shell_word(&inputs.subject.file), str::to_string);
+    let condition = inputs
+        .condition
+        .builtin
+        .map_or_else(|| shell_word(&inputs.condition.file), str::to_string);
     format!(
-        "{RESOLVED_HEADER} (subject {}, condition {}, {} stride(s)), written by gait {}.\n# `gait simulate --config config.toml` repeats it.\n{body}",
-        inputs.subject.id,
-        inputs.condition.name,
-        inputs.strides,
-        env!("CARGO_PKG_VERSION")
+        "{header}\n# Repeat it: gait simulate --subject {subject} --condition {condition} --strides {} --config config.toml\n{body}",
+        inputs.strides
     )
+}
+
+/// `word` as one shell word: as it is when it has only safe characters, else in single quotes.
+fn shell_word(word: &str) -> String {
+    let safe = |c: char| c.is_ascii_alphanumeric() || "_-./+=:,@%".contains(c);
+    if !word.is_empty() && word.chars().all(safe) {
+        word.to_string()
+    } else {
+        format!("'{}'", word.replace('\'', "'\\''"))
+    }
 }
 
 /// Writes the run folder `dir` (see the module docs): into a hidden sibling first, renamed at
@@ -675,4 +698,18 @@ fn fill(dir: &Path, prepared: &Prepared, outcome: &Outcome) -> Result<(), RunFol
     };
     write(&dir.join("joint_angles.csv"), &joint_angles)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::shell_word;
+
+    /// A path with spaces or quotes stays one shell word in the replay command.
+    #[test]
+    fn shell_words_quote_what_the_shell_would_split() {
+        assert_eq!(shell_word("subjects/me.toml"), "subjects/me.toml");
+        assert_eq!(shell_word("my subjects/me.toml"), "'my subjects/me.toml'");
+        assert_eq!(shell_word("it's.toml"), "'it'\\''s.toml'");
+        assert_eq!(shell_word(""), "''");
+    }
 }

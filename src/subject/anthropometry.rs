@@ -311,6 +311,9 @@ pub struct Subject {
     pub file: String,
     /// Plausibility warnings (values valid but unusual); shown by `gait subject show`.
     pub warnings: Vec<String>,
+    /// The built-in name it was loaded by (`subject2`), or `None` when read from a file.
+    #[serde(skip)]
+    pub builtin: Option<&'static str>,
     #[serde(skip)]
     pub(crate) ctx: SourceContext,
 }
@@ -489,6 +492,7 @@ fn parse_subject_once(file: &str, text: &str, retry: bool) -> Result<Subject, In
         overrides: raw.overrides,
         file: file.to_string(),
         warnings: Vec::new(),
+        builtin: None,
         ctx,
     };
     subject.warnings = validate(&subject)?;

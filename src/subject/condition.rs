@@ -133,6 +133,9 @@ pub struct Condition {
     pub segments: SegmentsSpec,
     /// The file it was read from (`subjects/conditions/NAME.toml` for builtins).
     pub file: String,
+    /// The built-in name it was loaded by (`afo_right`), or `None` when read from a file.
+    #[serde(skip)]
+    pub builtin: Option<&'static str>,
     #[serde(skip)]
     pub(crate) ctx: SourceContext,
 }
@@ -166,6 +169,7 @@ fn parse_condition_once(file: &str, text: &str, retry: bool) -> Result<Condition
         },
         segments: raw.segments,
         file: file.to_string(),
+        builtin: None,
         ctx,
     };
     validate(&condition)?;

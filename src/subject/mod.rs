@@ -115,14 +115,16 @@ pub fn builtin_subject_text(name: &str) -> Option<&'static str> {
 
 /// A builtin subject by name (`subject1`, `subject2`, `subject4`); needs no file system.
 pub fn builtin_subject(name: &str) -> Result<Subject, InputError> {
-    let Some((_, path, text)) = BUILTIN_SUBJECTS.iter().find(|(n, _, _)| *n == name) else {
+    let Some(&(builtin, path, text)) = BUILTIN_SUBJECTS.iter().find(|(n, _, _)| *n == name) else {
         return Err(
             InputError::new("builtin subjects", InputErrorKind::UnknownName)
                 .value(format!("\"{name}\""))
                 .allowed(builtin_subject_names().join(", ")),
         );
     };
-    anthropometry::parse_subject(path, text)
+    let mut subject = anthropometry::parse_subject(path, text)?;
+    subject.builtin = Some(builtin);
+    Ok(subject)
 }
 
 /// Read a file as UTF-8 text, with clear errors for missing and binary files.
@@ -160,14 +162,16 @@ pub fn load_subject(path_or_builtin: &str) -> Result<Subject, InputError> {
 /// A builtin condition by name (`normal`, `afo_right`; `afo-right` is accepted).
 pub fn builtin_condition(name: &str) -> Result<Condition, InputError> {
     let key = name.replace('-', "_");
-    let Some((_, path, text)) = BUILTIN_CONDITIONS.iter().find(|(n, _, _)| *n == key) else {
+    let Some(&(builtin, path, text)) = BUILTIN_CONDITIONS.iter().find(|(n, _, _)| *n == key) else {
         return Err(
             InputError::new("builtin conditions", InputErrorKind::UnknownName)
                 .value(format!("\"{name}\""))
                 .allowed(builtin_condition_names().join(", ")),
         );
     };
-    condition::parse_condition(path, text)
+    let mut condition = condition::parse_condition(path, text)?;
+    condition.builtin = Some(builtin);
+    Ok(condition)
 }
 
 /// Load a condition: a builtin name (`normal`, `afo_right`, `afo-right`) or a path to a file.
