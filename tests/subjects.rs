@@ -288,6 +288,28 @@ fn subject4_choice_and_estimates() {
     assert_eq!(s.walking_speed_mps("afo_right"), None);
 }
 
+/// A subject whose measured gait has no `normal` record (here a misspelt one) loads, with a
+/// warning that names the records it has; the built-in subjects have none such.
+#[test]
+fn a_subject_without_normal_gait_is_warned_about() {
+    let text = gaitmpc::subject::builtin_subject_text("subject2")
+        .expect("a built-in subject")
+        .replace("[gait.normal]", "[gait.nromal]");
+    let subject = gaitmpc::subject::parse_subject("nromal.toml", &text).expect("it loads");
+    assert!(
+        subject
+            .warnings
+            .iter()
+            .any(|w| w.starts_with("no [gait.normal]") && w.contains("[gait.nromal]")),
+        "{:?}",
+        subject.warnings
+    );
+    for name in gaitmpc::subject::builtin_subject_names() {
+        let builtin = gaitmpc::subject::builtin_subject(name).expect("a built-in subject");
+        assert!(builtin.warnings.iter().all(|w| !w.contains("gait.normal")));
+    }
+}
+
 #[test]
 fn measured_gait_accessors() {
     let s1 = builtin_subject("subject1").unwrap();

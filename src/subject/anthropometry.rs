@@ -714,6 +714,21 @@ fn validate(s: &Subject) -> Result<Vec<String>, InputError> {
         }
         validate_gait(ctx, &format!("gait.{cond}"), g)?;
     }
+    if !s.gait.contains_key("normal") {
+        // Every condition falls back on the normal gait for its targets and comparisons; a
+        // record under another name may be a misspelt `normal`.
+        let others: Vec<String> = s.gait.keys().map(|k| format!("[gait.{k}]")).collect();
+        warnings.push(format!(
+            "no [gait.normal]{}: a condition without its own record has no measured gait to \
+             compare with, and `gait simulate` then needs the step length and speed from a \
+             configuration's [targets]",
+            if others.is_empty() {
+                String::new()
+            } else {
+                format!(" (the file has {})", others.join(", "))
+            }
+        ));
+    }
     super::actuation::validate_overrides(ctx, "overrides", &s.overrides)?;
     Ok(warnings)
 }

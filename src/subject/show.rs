@@ -206,9 +206,16 @@ pub fn show(subject: &Subject, condition: &Condition, options: &ParameterOptions
         condition.measured_gait,
         if subject.measured_gait(&condition.measured_gait).is_some() {
             String::new()
-        } else {
+        } else if subject.measured_gait("normal").is_some() {
             format!(
                 " (not measured for {}: its normal gait is used instead)",
+                subject.id
+            )
+        } else {
+            format!(
+                " (not measured for {}, and it has no [gait.normal] to fall back on: \
+                 `gait simulate` needs the step length and speed from a configuration's \
+                 [targets])",
                 subject.id
             )
         }
