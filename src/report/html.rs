@@ -285,7 +285,7 @@ fn metrics_table(out: &mut String, s: &Summary) {
             r.step_length_m,
             3,
         ),
-        ("Speed (m/s)", m.speed_mps, t.speed_mps, r.speed_mps, 3),
+        ("Speed (m/s) ‡", m.speed_mps, t.speed_mps, r.speed_mps, 3),
         (
             "Cadence (steps/min) †",
             m.cadence_steps_per_min,
@@ -340,11 +340,22 @@ fn metrics_table(out: &mut String, s: &Summary) {
         .as_deref()
         .map(|k| format!("; target source: {}", escape(&k.replace('_', " "))))
         .unwrap_or_default();
+    let stride_speed = match (m.stride_length_m, m.cycle_time_s) {
+        (Some(stride), Some(cycle)) if cycle > 0.0 => format!(
+            "; here stride length / cycle time is {} m/s",
+            num(Some(stride / cycle), 3)
+        ),
+        _ => String::new(),
+    };
     let _ = writeln!(
         out,
         "<p class=\"note\">Measured: the subject's measured gait{record}{source}. \
-         Differences are (predicted − measured) / measured. † Derived: stride = two steps, \
-         cadence = 120 / cycle time.</p>"
+         Differences are (predicted − measured) / measured. † Derived in the target and \
+         measured columns: stride = two steps, cadence = 120 / cycle time; the predicted \
+         stride is the left heel's displacement between its heel strikes. ‡ The predicted \
+         speed is the pelvis's forward displacement over the cycle time; for a gait that \
+         repeats exactly it equals stride length / cycle time, but a first cycle need not \
+         end in the state it started from{stride_speed}.</p>"
     );
 }
 
@@ -446,8 +457,10 @@ fn periods_table(out: &mut String, s: &Summary) {
         let _ = write!(out, "<td>{v:.3}</td>");
     }
     out.push_str(
-        "</tr>\n</table>\n<p class=\"note\">Failures: MPC steps whose SQP did not converge; \
-         applied: steps whose plan was applied; held: steps that kept the previous plan.</p>\n",
+        "</tr>\n</table>\n<p class=\"note\">Failures: MPC steps whose solve gave no plan that \
+         could be applied (infeasible or failed; a solve that stops at its iteration cap with a \
+         feasible plan is applied, so it is not a failure); applied: steps whose plan was \
+         applied; held: steps that kept the running plan without a solve.</p>\n",
     );
 }
 
