@@ -504,7 +504,7 @@ pub fn stumble_test(
     result: &mut PeriodResult,
 ) {
     let fraction = config.mpc.stumble_step_fraction;
-    let PeriodEnd::Event { time, .. } = result.end else {
+    let PeriodEnd::Event { time, point } = result.end else {
         return;
     };
     if result.kind != PeriodKind::SingleSupport || fraction <= 0.0 {
@@ -525,6 +525,7 @@ pub fn stumble_test(
                 100.0 * fraction,
                 targets.step_length_m
             ),
+            touchdown: Some(point),
         };
     }
 }

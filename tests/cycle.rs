@@ -306,8 +306,13 @@ fn a_short_step_is_a_stumble() {
     let mut long = p.targets;
     long.step_length_m = 1.5;
     match outcome(config, &long) {
-        PeriodEnd::Fell { time, reason } => {
+        PeriodEnd::Fell {
+            time,
+            reason,
+            touchdown,
+        } => {
             assert_eq!(time, 0.0);
+            assert!(touchdown.is_some(), "a stumble keeps its heel strike");
             assert!(
                 reason.starts_with(&format!("stumbled: a {step:.3} m")),
                 "{reason}"
@@ -319,6 +324,12 @@ fn a_short_step_is_a_stumble() {
         }
         other => panic!("expected a stumble, got {other:?}"),
     }
+    // The stumble's touchdown stays a gait event (the left heel strike).
+    let mut stumbled = period(PeriodKind::SingleSupport);
+    cycle::stumble_test(&p.plant, config, &long, &mut stumbled);
+    let events = gaitmpc::evaluation::events(std::slice::from_ref(&stumbled));
+    assert_eq!(events.len(), 1);
+    assert_eq!((events[0].side, events[0].point), (Side::Left, "heel"));
     // 0 switches the test off.
     let mut off = config.clone();
     off.mpc.stumble_step_fraction = 0.0;

@@ -307,6 +307,7 @@ fn small_run() -> (run::Prepared, run::Outcome) {
             end: PeriodEnd::Fell {
                 time: state.t,
                 reason: "a made-up fall, for the writer test".into(),
+                touchdown: None,
             },
             steps: Vec::new(),
             contact_events: Vec::new(),

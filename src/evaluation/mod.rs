@@ -49,12 +49,19 @@ pub struct GaitEvent {
     pub point: &'static str,
 }
 
-/// The events that ended the periods, in order (a period that failed contributes none).
+/// The events that ended the periods, in order: each period's toe-off or heel strike, and the
+/// heel strike of a stumble (a fall found at a touchdown); other failed periods contribute
+/// none.
 pub fn events(periods: &[PeriodResult]) -> Vec<GaitEvent> {
     periods
         .iter()
         .filter_map(|p| match p.end {
-            PeriodEnd::Event { time, point } => {
+            PeriodEnd::Event { time, point }
+            | PeriodEnd::Fell {
+                time,
+                touchdown: Some(point),
+                ..
+            } => {
                 let moving = crate::mpc::law::other(p.lead);
                 let kind = match p.kind {
                     PeriodKind::DoubleSupport => EventKind::ToeOff,

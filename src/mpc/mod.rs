@@ -103,6 +103,10 @@ pub enum PeriodEnd {
         time: f64,
         /// Why.
         reason: String,
+        /// The contact point of the heel strike that ended the period, when the fall is a
+        /// stumble found at it (`cycle::stumble_test`): the touchdown happened and is a gait
+        /// event; `None` for the other falls.
+        touchdown: Option<usize>,
     },
     /// The event did not come before the latest end.
     EventMissing {
@@ -480,6 +484,7 @@ impl<'a> PeriodController<'a> {
                         PeriodEnd::Fell {
                             time: state.t,
                             reason: reason.into(),
+                            touchdown: None,
                         },
                         steps,
                         all_events,

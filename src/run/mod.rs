@@ -325,7 +325,7 @@ pub fn evaluate(prepared: &Prepared, result: CycleResult, wall_time_s: f64) -> O
                     RunStatus::Incomplete,
                     Some("the simulation stopped early".into()),
                 ),
-                PeriodEnd::Fell { time, reason } => (
+                PeriodEnd::Fell { time, reason, .. } => (
                     RunStatus::Fell,
                     Some(format!("fell in {what} at t = {time:.3} s: {reason}")),
                 ),
