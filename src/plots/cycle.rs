@@ -81,6 +81,14 @@ impl CycleFigure<'_> {
             0.06,
             -1.0..1.0,
         );
+        // The panel with the legend gets room above its data for it (band, two sides, and
+        // the seam when there is one); a panel is about 250 px high.
+        let y_range = if legend {
+            let entries = 3 + usize::from(self.marks.right_seam_pct.is_some_and(f64::is_finite));
+            draw::legend_headroom(y_range, entries, 250.0)
+        } else {
+            y_range
+        };
         let mut chart = ChartBuilder::on(area)
             .caption(panel.caption, draw::font(draw::CAPTION_SIZE))
             .margin(8)
