@@ -478,6 +478,13 @@ fn parse_subject_once(file: &str, text: &str, retry: bool) -> Result<Subject, In
             error.field.as_deref().and_then(missing_field_hint),
         ) {
             (InputErrorKind::MissingField, Some(hint)) => error.allowed(hint),
+            (InputErrorKind::OutOfRange, _) => match error.field.as_deref() {
+                // The whole numbers' own ranges (`validate`), where the integer type's
+                // range was named.
+                Some("demographics.age_years") => error.allowed("0..=120 years"),
+                Some(f) if f.starts_with("gait.") && f.ends_with(".n") => error.allowed(N_ALLOWED),
+                _ => error,
+            },
             _ => error,
         }
     })?;
@@ -505,6 +512,10 @@ const MASS_RANGE_KG: (f64, f64) = (20.0, 250.0);
 
 /// What a missing measurement may be written as: height and mass are required numbers; the
 /// other measurements and the demographics may be `"n/a"` (then estimated, or not used).
+/// The allowed values of a statistic's sample count `n`.
+const N_ALLOWED: &str =
+    "1..=4294967295 (a sample count; write \"n/a\" when the report says NO_DATA)";
+
 fn missing_field_hint(field: &str) -> Option<String> {
     match field {
         "anthropometry.height_m" => Some(format_range(HEIGHT_RANGE_M.0, HEIGHT_RANGE_M.1, "m")),
@@ -789,7 +800,7 @@ fn validate_stat(
             return Err(ctx
                 .error(InputErrorKind::OutOfRange, &format!("{field}.n"))
                 .value(n)
-                .allowed("1 or more (write \"n/a\" when the report says NO_DATA)"));
+                .allowed(N_ALLOWED));
         }
     }
     Ok(())

@@ -383,6 +383,9 @@ pub(crate) fn convert_toml_error(ctx: &SourceContext, err: &toml::de::Error) -> 
         }
         return e;
     }
+    if let Some(e) = integer_outside_its_type(ctx, &message, line, path.as_deref(), &written) {
+        return e;
+    }
     let first = first_line(&message);
     let (what, expected) = match first.split_once(", expected") {
         Some((what, expected)) => (what.trim().to_string(), Some(expected.trim().to_string())),
@@ -407,6 +410,58 @@ pub(crate) fn convert_toml_error(ctx: &SourceContext, err: &toml::de::Error) -> 
         e = e.allowed(readable);
     }
     e
+}
+
+/// An integer that TOML stores but the field's integer type cannot ("invalid value: integer
+/// `-3`, expected u32"): out of range, the type's range allowed (a file's reader may name the
+/// field's own, `Subject`'s for its whole numbers). A value inside an inline table (a
+/// statistic's `{ mean = …, n = -6 }`, which serde reports as the whole table) names the key
+/// that holds it.
+fn integer_outside_its_type(
+    ctx: &SourceContext,
+    message: &str,
+    line: Option<usize>,
+    path: Option<&str>,
+    written: &Option<String>,
+) -> Option<InputError> {
+    let rest = message.strip_prefix("invalid value: integer `")?;
+    let (digits, rest) = rest.split_once('`')?;
+    let expected = rest
+        .strip_prefix(", expected ")?
+        .split_whitespace()
+        .next()?;
+    let (lowest, highest): (i128, i128) = match expected {
+        "u8" => (0, u8::MAX.into()),
+        "u16" => (0, u16::MAX.into()),
+        "u32" => (0, u32::MAX.into()),
+        "u64" | "usize" => (0, u64::MAX.into()),
+        "i8" => (i8::MIN.into(), i8::MAX.into()),
+        "i16" => (i16::MIN.into(), i16::MAX.into()),
+        "i32" => (i32::MIN.into(), i32::MAX.into()),
+        _ => return None,
+    };
+    let mut field = path.map(str::to_string);
+    if let (Some(table), Some(text)) = (&field, written)
+        && text.starts_with('{')
+    {
+        let key = text
+            .trim_matches(|c| c == '{' || c == '}')
+            .split(',')
+            .filter_map(|pair| pair.split_once('='))
+            .find(|(_, value)| value.trim() == digits)
+            .map(|(key, _)| key.trim().to_string());
+        if let Some(key) = key {
+            field = Some(format!("{table}.{key}"));
+        }
+    }
+    let mut e = InputError::new(&ctx.file, InputErrorKind::OutOfRange)
+        .line(line)
+        .value(digits)
+        .allowed(format!("{lowest}..={highest} (a whole number)"));
+    if let Some(f) = field {
+        e = e.field(f);
+    }
+    Some(e)
 }
 
 fn first_line(message: &str) -> String {
