@@ -6,17 +6,12 @@
 mod common;
 
 use gaitmpc::actuation::JointVector;
-use gaitmpc::basis::{BSplineBasis, BSplineKnots};
 use gaitmpc::internal::{Evaluation, InternalModel, NX, SensitivityColumns, join};
 use gaitmpc::model::{NQ, eom, eom::Topology};
-use gaitmpc::mpc::law::BaseTorques;
-use gaitmpc::mpc::rollout::{Rollout, RolloutInput, SegmentInput};
-use gaitmpc::mpc::{ControlLaw, JointRoles, MpcConfig, Plan};
+use gaitmpc::mpc::rollout::Rollout;
 use gaitmpc::solver::{ElasticQp, NlpDims, QpMethod, QpSettings};
-use gaitmpc::subject::Side;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::Arc;
 
 /// The system allocator, counting this thread's allocations.
 struct Counting;
@@ -129,46 +124,8 @@ fn internal_model_steps_allocate_nothing() {
 /// row updates).
 #[test]
 fn predictions_with_sensitivities_allocate_nothing() {
-    let (model, actuation, _) = common::subject2();
-    let q = common::standing_pose(&model);
-    let internal = InternalModel::new(model, actuation, Topology::SingleSupportLeft, &q);
-    let mut rng = common::Rng::new(11);
-    let mut qd = [0.0; NQ];
-    for v in qd.iter_mut().skip(6) {
-        *v = rng.uniform(-0.5, 0.5);
-    }
-    let mut x0 = join(&q, &qd);
-    internal.project(&mut x0);
-    let config = MpcConfig::default_preset();
-    let n = 8;
-    let basis = BSplineBasis::new(0.0, 0.3, n, BSplineKnots::Clamped).expect("a basis");
-    let mut rng = common::Rng::new(5);
-    let coefficients: Vec<f64> = (0..4 * n).map(|_| rng.uniform(-15.0, 15.0)).collect();
-    let law = ControlLaw {
-        roles: JointRoles::single_support(Side::Left, &config.pd),
-        base: Arc::new(BaseTorques::zero()),
-        plan: Plan {
-            basis: Arc::new(basis),
-            coefficients: coefficients.clone(),
-            end_time: 0.3,
-            path: None,
-        },
-    };
-    let active: Vec<usize> = (0..4 * n).collect();
-    let input = RolloutInput {
-        law: &law,
-        coefficients: &coefficients,
-        active: &active,
-        variables: 4 * n + 1,
-        t0: 0.0,
-        x0,
-        segments: vec![SegmentInput {
-            model: &internal,
-            steps: 60,
-            end_time: 0.3,
-            end_column: Some(4 * n),
-        }],
-    };
+    let prediction = common::SingleSupportPrediction::new();
+    let input = prediction.input();
     let mut rollout = Rollout::default();
     rollout.run(&input, true).expect("the prediction runs");
     let count = allocations(|| {

@@ -15,20 +15,17 @@
 mod common;
 
 use gaitmpc::actuation::JointVector;
-use gaitmpc::basis::{BSplineBasis, BSplineKnots};
 use gaitmpc::cycle::CycleResult;
-use gaitmpc::internal::{InternalModel, State, join};
+use gaitmpc::internal::State;
 use gaitmpc::model::dynamics::forward_dynamics_jacobian;
-use gaitmpc::model::{NQ, Vector, eom, eom::Topology};
-use gaitmpc::mpc::law::BaseTorques;
-use gaitmpc::mpc::rollout::{Rollout, RolloutInput, SegmentInput};
-use gaitmpc::mpc::{ControlLaw, JointRoles, MpcConfig, PeriodKind, Plan};
+use gaitmpc::model::{NQ, Vector, eom};
+use gaitmpc::mpc::rollout::Rollout;
+use gaitmpc::mpc::{MpcConfig, PeriodKind};
 use gaitmpc::mpc::{PeriodEnd, PeriodResult};
 use gaitmpc::plant::NoTorque;
 use gaitmpc::run::{self, Inputs, folder};
 use gaitmpc::subject::Side;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 /// Runs `f` twice here and once in each of four threads; every result must equal the first.
 fn same_everywhere<T, F>(what: &str, f: F) -> T
@@ -123,23 +120,8 @@ fn generated_dynamics_are_bit_identical_across_calls_and_threads() {
     assert!(distinct.len() > b.len() / 10);
 }
 
-/// Single support on the left foot from standing, with a gently moving swing leg.
-fn single_support() -> (InternalModel, State) {
-    let (model, actuation, _) = common::subject2();
-    let q = common::standing_pose(&model);
-    let internal = InternalModel::new(model, actuation, Topology::SingleSupportLeft, &q);
-    let mut rng = common::Rng::new(11);
-    let mut qd: Vector = [0.0; NQ];
-    for v in qd.iter_mut().skip(6) {
-        *v = rng.uniform(-0.5, 0.5);
-    }
-    let mut x = join(&q, &qd);
-    internal.project(&mut x);
-    (internal, x)
-}
-
 fn internal_steps_bits() -> Vec<u64> {
-    let (internal, mut x) = single_support();
+    let (internal, mut x) = common::single_support();
     // PD on every joint toward standing, plus a time-varying push on the right hip.
     let x_ref = x;
     let torque = |t: f64, x: &State| -> JointVector {
@@ -181,37 +163,8 @@ fn internal_model_steps_are_bit_identical_across_calls_and_threads() {
 /// joints (thesis Table 3.1 split), PD on the stance hip and knee, the period's end time as a
 /// decision variable; states, torques, contact forces and every sensitivity.
 fn rollout_bits() -> Vec<u64> {
-    let (internal, x0) = single_support();
-    let config = MpcConfig::default_preset();
-    let n = 8;
-    let basis = BSplineBasis::new(0.0, 0.3, n, BSplineKnots::Clamped).expect("a basis");
-    let mut rng = common::Rng::new(5);
-    let coefficients: Vec<f64> = (0..4 * n).map(|_| rng.uniform(-15.0, 15.0)).collect();
-    let law = ControlLaw {
-        roles: JointRoles::single_support(Side::Left, &config.pd),
-        base: Arc::new(BaseTorques::zero()),
-        plan: Plan {
-            basis: Arc::new(basis),
-            coefficients: coefficients.clone(),
-            end_time: 0.3,
-            path: None,
-        },
-    };
-    let active: Vec<usize> = (0..4 * n).collect();
-    let input = RolloutInput {
-        law: &law,
-        coefficients: &coefficients,
-        active: &active,
-        variables: 4 * n + 1,
-        t0: 0.0,
-        x0,
-        segments: vec![SegmentInput {
-            model: &internal,
-            steps: 60,
-            end_time: 0.3,
-            end_column: Some(4 * n),
-        }],
-    };
+    let prediction = common::SingleSupportPrediction::new();
+    let input = prediction.input();
     let mut rollout = Rollout::default();
     let mut out = Vec::new();
     for derivatives in [false, true] {

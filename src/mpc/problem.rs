@@ -1633,23 +1633,10 @@ impl<'a> MpcProblem<'a> {
                 )
                 .divided_by(SOFT_HEIGHT_SCALE_M),
             RowSpec::JointAbove { node, joint, sign } => {
-                let i = coordinate_of_joint(*joint);
-                let theta = self.rollout.states[*node][i];
                 let [lo, hi] = setup.joint_ranges[*joint];
                 let bound = if *sign > 0.0 { hi } else { -lo };
-                let g = if derivatives {
-                    self.rollout
-                        .dstate(*node, i)
-                        .iter()
-                        .map(|v| sign * v)
-                        .collect()
-                } else {
-                    Vec::new()
-                };
-                Row {
-                    value: sign * theta - bound,
-                    gradient: g,
-                }
+                let i = coordinate_of_joint(*joint);
+                self.signed_state(*node, i, *sign, bound, derivatives)
             }
             RowSpec::Torque { node, joint, sign } => {
                 let tau = self.rollout.torques[*node][*joint];
@@ -1696,19 +1683,7 @@ impl<'a> MpcProblem<'a> {
                 bound,
             } => {
                 let i = NQ + coordinate_of_joint(*joint);
-                let g = if derivatives {
-                    self.rollout
-                        .dstate(*node, i)
-                        .iter()
-                        .map(|v| sign * v)
-                        .collect()
-                } else {
-                    Vec::new()
-                };
-                Row {
-                    value: sign * self.rollout.states[*node][i] - bound,
-                    gradient: g,
-                }
+                self.signed_state(*node, i, *sign, *bound, derivatives)
             }
             RowSpec::SwitchBeforeEnd => {
                 let ho = self.switch_column().expect("switch column");
@@ -1724,6 +1699,23 @@ impl<'a> MpcProblem<'a> {
                     gradient: g,
                 }
             }
+        }
+    }
+
+    /// `sign·x_i(node) − bound` for state entry `i`, with its gradient `sign·∂x_i/∂z`.
+    fn signed_state(&self, node: usize, i: usize, sign: f64, bound: f64, derivatives: bool) -> Row {
+        let gradient = if derivatives {
+            self.rollout
+                .dstate(node, i)
+                .iter()
+                .map(|v| sign * v)
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Row {
+            value: sign * self.rollout.states[node][i] - bound,
+            gradient,
         }
     }
 

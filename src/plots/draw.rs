@@ -269,13 +269,33 @@ pub(super) fn draw_vertical<DB: DrawingBackend>(
     y_range: &Range<f64>,
     style: ShapeStyle,
 ) -> Result<bool, DrawFailure> {
+    draw_vertical_dashes(chart, x, x_range, y_range, style, 1)
+}
+
+/// A vertical line at `x` across `y_range` as `dashes` equal dashes with equal gaps between
+/// them (1: a solid line), if `x` is finite and inside `x_range`; returns whether it was drawn.
+fn draw_vertical_dashes<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    x: f64,
+    x_range: &Range<f64>,
+    y_range: &Range<f64>,
+    style: ShapeStyle,
+    dashes: usize,
+) -> Result<bool, DrawFailure> {
     if !(x.is_finite() && x >= x_range.start && x <= x_range.end) {
         return Ok(false);
     }
-    chart.draw_series(std::iter::once(PathElement::new(
-        vec![(x, y_range.start), (x, y_range.end)],
-        style,
-    )))?;
+    let span = y_range.end - y_range.start;
+    // A solid line is one dash without a gap.
+    let pitch = if dashes == 1 {
+        span
+    } else {
+        span / (2 * dashes - 1) as f64
+    };
+    chart.draw_series((0..dashes).map(|k| {
+        let y0 = y_range.start + (2 * k) as f64 * pitch;
+        PathElement::new(vec![(x, y0), (x, (y0 + pitch).min(y_range.end))], style)
+    }))?;
     Ok(true)
 }
 
@@ -288,16 +308,7 @@ pub(super) fn draw_dotted_vertical<DB: DrawingBackend>(
     y_range: &Range<f64>,
     style: ShapeStyle,
 ) -> Result<bool, DrawFailure> {
-    if !(x.is_finite() && x >= x_range.start && x <= x_range.end) {
-        return Ok(false);
-    }
-    const DASHES: usize = 40;
-    let step = (y_range.end - y_range.start) / (2 * DASHES) as f64;
-    chart.draw_series((0..DASHES).map(|k| {
-        let y0 = y_range.start + (2 * k) as f64 * step;
-        PathElement::new(vec![(x, y0), (x, y0 + step)], style)
-    }))?;
-    Ok(true)
+    draw_vertical_dashes(chart, x, x_range, y_range, style, 40)
 }
 
 #[cfg(test)]

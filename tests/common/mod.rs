@@ -62,3 +62,87 @@ pub fn standing_pose(model: &eom::Model) -> [f64; NQ] {
     q[1] = p.foot_r_ankle_height + p.shank_r_length + p.thigh_r_length;
     q
 }
+
+/// Single support on the left foot from standing, with a gently moving swing leg: the
+/// internal model and its projected initial state.
+pub fn single_support() -> (gaitmpc::internal::InternalModel, gaitmpc::internal::State) {
+    let (model, actuation, _) = subject2();
+    let q = standing_pose(&model);
+    let internal = gaitmpc::internal::InternalModel::new(
+        model,
+        actuation,
+        eom::Topology::SingleSupportLeft,
+        &q,
+    );
+    let mut rng = Rng::new(11);
+    let mut qd = [0.0; NQ];
+    for v in qd.iter_mut().skip(6) {
+        *v = rng.uniform(-0.5, 0.5);
+    }
+    let mut x = gaitmpc::internal::join(&q, &qd);
+    internal.project(&mut x);
+    (internal, x)
+}
+
+/// A 0.3 s single-support prediction: B-spline torques (8 functions) on the four MPC joints
+/// (thesis Table 3.1 split) with seeded coefficients, PD on the stance hip and knee, the end
+/// time a decision variable (the last of 33).
+pub struct SingleSupportPrediction {
+    pub internal: gaitmpc::internal::InternalModel,
+    pub x0: gaitmpc::internal::State,
+    pub law: gaitmpc::mpc::ControlLaw,
+    pub coefficients: Vec<f64>,
+    pub active: Vec<usize>,
+}
+
+/// Functions per MPC joint of [`SingleSupportPrediction`].
+pub const PREDICTION_FUNCTIONS: usize = 8;
+
+impl SingleSupportPrediction {
+    pub fn new() -> Self {
+        use gaitmpc::basis::{BSplineBasis, BSplineKnots};
+        use gaitmpc::mpc::{JointRoles, MpcConfig, Plan, law::BaseTorques};
+        let (internal, x0) = single_support();
+        let config = MpcConfig::default_preset();
+        let n = PREDICTION_FUNCTIONS;
+        let basis = BSplineBasis::new(0.0, 0.3, n, BSplineKnots::Clamped).expect("a basis");
+        let mut rng = Rng::new(5);
+        let coefficients: Vec<f64> = (0..4 * n).map(|_| rng.uniform(-15.0, 15.0)).collect();
+        let law = gaitmpc::mpc::ControlLaw {
+            roles: JointRoles::single_support(gaitmpc::subject::Side::Left, &config.pd),
+            base: std::sync::Arc::new(BaseTorques::zero()),
+            plan: Plan {
+                basis: std::sync::Arc::new(basis),
+                coefficients: coefficients.clone(),
+                end_time: 0.3,
+                path: None,
+            },
+        };
+        SingleSupportPrediction {
+            internal,
+            x0,
+            law,
+            coefficients,
+            active: (0..4 * n).collect(),
+        }
+    }
+
+    /// The prediction's input: 60 RK4 steps of 5 ms.
+    pub fn input(&self) -> gaitmpc::mpc::rollout::RolloutInput<'_> {
+        let n = PREDICTION_FUNCTIONS;
+        gaitmpc::mpc::rollout::RolloutInput {
+            law: &self.law,
+            coefficients: &self.coefficients,
+            active: &self.active,
+            variables: 4 * n + 1,
+            t0: 0.0,
+            x0: self.x0,
+            segments: vec![gaitmpc::mpc::rollout::SegmentInput {
+                model: &self.internal,
+                steps: 60,
+                end_time: 0.3,
+                end_column: Some(4 * n),
+            }],
+        }
+    }
+}
