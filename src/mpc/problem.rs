@@ -297,6 +297,20 @@ impl RowSpec {
     }
 }
 
+/// `sign·value − bound` with its gradient `sign·sensitivity` (empty without `derivatives`): a
+/// joint angle, joint rate or torque against its bound.
+fn signed_row(value: f64, sensitivity: &[f64], sign: f64, bound: f64, derivatives: bool) -> Row {
+    let gradient = if derivatives {
+        sensitivity.iter().map(|v| sign * v).collect()
+    } else {
+        Vec::new()
+    };
+    Row {
+        value: sign * value - bound,
+        gradient,
+    }
+}
+
 /// One row being assembled: value and gradient.
 struct Row {
     value: f64,
@@ -1636,24 +1650,17 @@ impl<'a> MpcProblem<'a> {
                 let [lo, hi] = setup.joint_ranges[*joint];
                 let bound = if *sign > 0.0 { hi } else { -lo };
                 let i = coordinate_of_joint(*joint);
-                self.signed_state(*node, i, *sign, bound, derivatives)
+                let (value, sensitivity) =
+                    (self.rollout.states[*node][i], self.rollout.dstate(*node, i));
+                signed_row(value, sensitivity, *sign, bound, derivatives)
             }
-            RowSpec::Torque { node, joint, sign } => {
-                let tau = self.rollout.torques[*node][*joint];
-                let g = if derivatives {
-                    self.rollout
-                        .dtorque(*node, *joint)
-                        .iter()
-                        .map(|v| sign * v)
-                        .collect()
-                } else {
-                    Vec::new()
-                };
-                Row {
-                    value: sign * tau - setup.torque_limits[*joint],
-                    gradient: g,
-                }
-            }
+            RowSpec::Torque { node, joint, sign } => signed_row(
+                self.rollout.torques[*node][*joint],
+                self.rollout.dtorque(*node, *joint),
+                *sign,
+                setup.torque_limits[*joint],
+                derivatives,
+            ),
             RowSpec::Unloading {
                 earlier,
                 earlier_rows,
@@ -1683,7 +1690,9 @@ impl<'a> MpcProblem<'a> {
                 bound,
             } => {
                 let i = NQ + coordinate_of_joint(*joint);
-                self.signed_state(*node, i, *sign, *bound, derivatives)
+                let (value, sensitivity) =
+                    (self.rollout.states[*node][i], self.rollout.dstate(*node, i));
+                signed_row(value, sensitivity, *sign, *bound, derivatives)
             }
             RowSpec::SwitchBeforeEnd => {
                 let ho = self.switch_column().expect("switch column");
@@ -1699,23 +1708,6 @@ impl<'a> MpcProblem<'a> {
                     gradient: g,
                 }
             }
-        }
-    }
-
-    /// `sign·x_i(node) − bound` for state entry `i`, with its gradient `sign·∂x_i/∂z`.
-    fn signed_state(&self, node: usize, i: usize, sign: f64, bound: f64, derivatives: bool) -> Row {
-        let gradient = if derivatives {
-            self.rollout
-                .dstate(node, i)
-                .iter()
-                .map(|v| sign * v)
-                .collect()
-        } else {
-            Vec::new()
-        };
-        Row {
-            value: sign * self.rollout.states[node][i] - bound,
-            gradient,
         }
     }
 

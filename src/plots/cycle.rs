@@ -168,7 +168,7 @@ impl CycleFigure<'_> {
         }
         if let Some(s) = seam {
             let style = draw::BAND_MEAN.stroke_width(1);
-            if draw::draw_dotted_vertical(&mut chart, s, &X_RANGE, &y_range, style)? {
+            if draw::draw_vertical_dashes(&mut chart, s, &X_RANGE, &y_range, style, 40)? {
                 chart
                     .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
                     .label(format!("Right wraps at {s:.0} % (one stride)"))

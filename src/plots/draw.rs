@@ -274,7 +274,7 @@ pub(super) fn draw_vertical<DB: DrawingBackend>(
 
 /// A vertical line at `x` across `y_range` as `dashes` equal dashes with equal gaps between
 /// them (1: a solid line), if `x` is finite and inside `x_range`; returns whether it was drawn.
-fn draw_vertical_dashes<DB: DrawingBackend>(
+pub(super) fn draw_vertical_dashes<DB: DrawingBackend>(
     chart: &mut Chart<'_, DB>,
     x: f64,
     x_range: &Range<f64>,
@@ -297,18 +297,6 @@ fn draw_vertical_dashes<DB: DrawingBackend>(
         PathElement::new(vec![(x, y0), (x, (y0 + pitch).min(y_range.end))], style)
     }))?;
     Ok(true)
-}
-
-/// Draw a dotted vertical line (40 dashes) at `x` across `y_range`, if `x` is finite and
-/// inside `x_range`; returns whether it was drawn.
-pub(super) fn draw_dotted_vertical<DB: DrawingBackend>(
-    chart: &mut Chart<'_, DB>,
-    x: f64,
-    x_range: &Range<f64>,
-    y_range: &Range<f64>,
-    style: ShapeStyle,
-) -> Result<bool, DrawFailure> {
-    draw_vertical_dashes(chart, x, x_range, y_range, style, 40)
 }
 
 #[cfg(test)]
