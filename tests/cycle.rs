@@ -312,7 +312,11 @@ fn a_short_step_is_a_stumble() {
             touchdown,
         } => {
             assert_eq!(time, 0.0);
-            assert!(touchdown.is_some(), "a stumble keeps its heel strike");
+            assert_eq!(
+                touchdown,
+                Some(2),
+                "a stumble keeps its heel strike (left heel)"
+            );
             assert!(
                 reason.starts_with(&format!("stumbled: a {step:.3} m")),
                 "{reason}"
@@ -329,7 +333,14 @@ fn a_short_step_is_a_stumble() {
     cycle::stumble_test(&p.plant, config, &long, &mut stumbled);
     let events = gaitmpc::evaluation::events(std::slice::from_ref(&stumbled));
     assert_eq!(events.len(), 1);
-    assert_eq!((events[0].side, events[0].point), (Side::Left, "heel"));
+    assert_eq!(
+        (events[0].kind, events[0].side, events[0].point),
+        (
+            gaitmpc::evaluation::EventKind::HeelStrike,
+            Side::Left,
+            "heel"
+        )
+    );
     // 0 switches the test off.
     let mut off = config.clone();
     off.mpc.stumble_step_fraction = 0.0;

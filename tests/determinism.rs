@@ -470,32 +470,26 @@ fn two_simulations_write_the_same_run_folder() {
             _ => assert!(a == b, "{name} differs between two runs of the same inputs"),
         }
     }
-    // The command in the second line of a run's config.toml repeats the run to the bit.
+    // The command in the second line of a run's config.toml, run from the run folder, repeats
+    // the run to the bit.
     let config = outs[0].join("config.toml");
     let text = std::fs::read_to_string(&config).unwrap();
     let command = text.lines().nth(1).expect("a second line");
     let words: Vec<&str> = command
-        .strip_prefix("# Repeat it: gait ")
+        .strip_prefix("# Repeat it from this folder: gait ")
         .unwrap_or_else(|| panic!("{command}"))
         .split_whitespace()
-        .map(|w| {
-            if w == "config.toml" {
-                config.to_str().unwrap()
-            } else {
-                w
-            }
-        })
         .collect();
-    let gait = |args: &[&str], out: &Path| {
+    let gait_in = |dir: &Path, args: &[&str], out: &Path| {
         std::process::Command::new(env!("CARGO_BIN_EXE_gait"))
             .args(args)
             .args(["--no-plots", "-q", "--out"])
             .arg(out)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .current_dir(dir)
             .output()
             .expect("gait runs")
     };
-    let replay = gait(&words, &tmp.join("replay"));
+    let replay = gait_in(&outs[0], &words, &tmp.join("replay"));
     assert!(replay.status.success(), "{command}");
     assert!(
         replay.stderr.is_empty(),
@@ -508,14 +502,11 @@ fn two_simulations_write_the_same_run_folder() {
     // file, so that nothing runs).
     let file = tmp.join("a-file");
     std::fs::write(&file, "").unwrap();
-    let other = gait(
-        &[
-            "simulate",
-            "--subject",
-            "subject1",
-            "--config",
-            words[words.len() - 1],
-        ],
+    let config_path = config.to_str().unwrap();
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let other = gait_in(
+        manifest,
+        &["simulate", "--subject", "subject1", "--config", config_path],
         &file,
     );
     let stderr = String::from_utf8_lossy(&other.stderr);

@@ -800,9 +800,10 @@ impl MpcConfig {
         Self::parse_once(file, text, true)
     }
 
-    /// [`parse`](Self::parse); with `retry`, an integer too long for TOML is read again once
-    /// to name its field's own range, in the file's preset and with the file's other values
-    /// (`name_the_fields_range`, as for subject and condition files).
+    /// [`parse`](Self::parse); with `retry`, an integer too long for TOML makes the text be
+    /// read again (up to five times, without retrying in turn) to name its field's own range,
+    /// in the file's preset and with the file's other values (`name_the_fields_range`, as for
+    /// subject and condition files).
     fn parse_once(file: &str, text: &str, retry: bool) -> Result<Self, InputError> {
         let ctx = SourceContext::new(file, text);
         if text.trim().is_empty() {
@@ -1434,7 +1435,8 @@ mod tests {
 
     /// An integer too long for TOML names its field's range as the file's own values make it:
     /// the control window's lower bound is the file's internal step (10 ms here, not the
-    /// default's 5 ms), and the faithful preset's file is read as the faithful preset.
+    /// default's 5 ms); a negative too-long integer in a whole-number field names that field's
+    /// range too (here under the faithful preset).
     #[test]
     fn a_too_long_integer_names_the_range_of_the_files_own_values() {
         let text = "[mpc]\ninternal_step_s = 0.01\ncontrol_window_s = 100000000000000000000\n";

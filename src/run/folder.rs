@@ -467,8 +467,8 @@ pub fn parameters_json(prepared: &Prepared) -> String {
 }
 
 /// The resolved configuration with a header naming the run's subject, condition and strides
-/// ([`ResolvedRun`]) and the command that repeats the run (a built-in subject or condition
-/// by its name, a file by its path as the run was given it).
+/// ([`ResolvedRun`]) and the command that repeats the run from its folder (a built-in subject
+/// or condition by its name, a file by its absolute path).
 pub fn config_toml(prepared: &Prepared) -> String {
     let inputs = &prepared.inputs;
     let body = toml::to_string(&inputs.config).expect("the configuration serialises");
@@ -478,18 +478,32 @@ pub fn config_toml(prepared: &Prepared) -> String {
         strides: inputs.strides,
     }
     .header_line(env!("CARGO_PKG_VERSION"));
-    let subject = inputs
-        .subject
-        .builtin
-        .map_or_else(|| shell_word(&inputs.subject.file), str::to_string);
-    let condition = inputs
-        .condition
-        .builtin
-        .map_or_else(|| shell_word(&inputs.condition.file), str::to_string);
+    let subject = inputs.subject.builtin.map_or_else(
+        || file_word(&inputs.subject.file, "SUBJECT_FILE"),
+        str::to_string,
+    );
+    let condition = inputs.condition.builtin.map_or_else(
+        || file_word(&inputs.condition.file, "CONDITION_FILE"),
+        str::to_string,
+    );
     format!(
-        "{header}\n# Repeat it: gait simulate --subject {subject} --condition {condition} --strides {} --config config.toml\n{body}",
+        "{header}\n# Repeat it from this folder: gait simulate --subject {subject} --condition {condition} --strides {} --config config.toml\n{body}",
         inputs.strides
     )
+}
+
+/// The file `path` as one shell word of the replay command: its absolute path (as given when
+/// it cannot be resolved), quoted where the shell would split it; `placeholder` for a path
+/// with a control character (a line break would end the TOML comment).
+fn file_word(path: &str, placeholder: &str) -> String {
+    let absolute = std::fs::canonicalize(path)
+        .map(|p| p.to_string_lossy().into_owned())
+        .unwrap_or_else(|_| path.to_string());
+    if absolute.chars().any(char::is_control) {
+        placeholder.to_string()
+    } else {
+        shell_word(&absolute)
+    }
 }
 
 /// `word` as one shell word: as it is when it has only safe characters, else in single quotes.
@@ -702,14 +716,23 @@ fn fill(dir: &Path, prepared: &Prepared, outcome: &Outcome) -> Result<(), RunFol
 
 #[cfg(test)]
 mod tests {
-    use super::shell_word;
+    use super::{file_word, shell_word};
 
-    /// A path with spaces or quotes stays one shell word in the replay command.
+    /// A path with spaces or quotes stays one shell word in the replay command; a file is
+    /// named by its absolute path, and one with a line break by the placeholder.
     #[test]
     fn shell_words_quote_what_the_shell_would_split() {
         assert_eq!(shell_word("subjects/me.toml"), "subjects/me.toml");
         assert_eq!(shell_word("my subjects/me.toml"), "'my subjects/me.toml'");
         assert_eq!(shell_word("it's.toml"), "'it'\\''s.toml'");
         assert_eq!(shell_word(""), "''");
+        let manifest = env!("CARGO_MANIFEST_DIR");
+        let absolute = file_word("Cargo.toml", "X");
+        assert!(absolute.starts_with('/') && absolute.ends_with("/Cargo.toml"));
+        assert!(absolute.contains(manifest.rsplit('/').next().unwrap()));
+        assert_eq!(
+            file_word("no such\nfile.toml", "SUBJECT_FILE"),
+            "SUBJECT_FILE"
+        );
     }
 }

@@ -394,8 +394,9 @@ mod tests {
                     // A zero block of columns (the row's pattern skips it).
                     let start = (k % n / GRAM_BLOCK) * GRAM_BLOCK;
                     a[k * n + start..k * n + (start + GRAM_BLOCK).min(n)].fill(0.0);
-                    if n > 256 {
-                        // A zero block the pattern does not record.
+                    if n > 256 && k == 0 {
+                        // A zero block the pattern does not record (the other rows keep
+                        // theirs non-zero, so a skipped block 64 would show).
                         a[k * n + 256..k * n + 260.min(n)].fill(0.0);
                     }
                 }

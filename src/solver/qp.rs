@@ -870,7 +870,9 @@ mod tests {
     /// positive definite), the elastic slacks and the multipliers (λ, μ, the net box
     /// multipliers, those of the slacks' bounds) agree to 1e-6 relative, in the penalty and
     /// the feasibility variant, with and without screening. Also for 270 variables, beyond the
-    /// 256 columns a row's block pattern records.
+    /// 256 columns a row's block pattern records, with the agreement taken relative to n/12
+    /// (the stopping tests' norms grow with n) and without the premise that the feasibility
+    /// QP has work to do.
     #[test]
     fn dense_interior_point_matches_clarabel() {
         let mut rng = Lcg(7);

@@ -510,12 +510,12 @@ fn parse_subject_once(file: &str, text: &str, retry: bool) -> Result<Subject, In
 const HEIGHT_RANGE_M: (f64, f64) = (1.0, 2.3);
 const MASS_RANGE_KG: (f64, f64) = (20.0, 250.0);
 
-/// What a missing measurement may be written as: height and mass are required numbers; the
-/// other measurements and the demographics may be `"n/a"` (then estimated, or not used).
 /// The allowed values of a statistic's sample count `n`.
 const N_ALLOWED: &str =
     "1..=4294967295 (a sample count; write \"n/a\" when the report says NO_DATA)";
 
+/// What a missing measurement may be written as: height and mass are required numbers; the
+/// other measurements and the demographics may be `"n/a"` (then estimated, or not used).
 fn missing_field_hint(field: &str) -> Option<String> {
     match field {
         "anthropometry.height_m" => Some(format_range(HEIGHT_RANGE_M.0, HEIGHT_RANGE_M.1, "m")),
@@ -731,8 +731,8 @@ fn validate(s: &Subject) -> Result<Vec<String>, InputError> {
         let others: Vec<String> = s.gait.keys().map(|k| format!("[gait.{k}]")).collect();
         warnings.push(format!(
             "no [gait.normal]{}: a condition without its own record has no measured gait to \
-             compare with, and `gait simulate` then needs the step length and speed from a \
-             configuration's [targets]",
+             compare with, and `gait simulate` then needs a step length or a speed (or both) \
+             from a configuration's [targets]",
             if others.is_empty() {
                 String::new()
             } else {

@@ -214,8 +214,8 @@ pub fn show(subject: &Subject, condition: &Condition, options: &ParameterOptions
         } else {
             format!(
                 " (not measured for {}, and it has no [gait.normal] to fall back on: \
-                 `gait simulate` needs the step length and speed from a configuration's \
-                 [targets])",
+                 `gait simulate` needs a step length or a speed (or both) from a \
+                 configuration's [targets])",
                 subject.id
             )
         }

@@ -204,13 +204,16 @@ const TOO_LONG_INTEGER_DETAIL: &str =
 /// An integer too long for TOML (the parser cannot store it) reported in the terms of its
 /// field: the text is read again with that integer written as a decimal (its digits and
 /// `.0`, the same number) and, for a whole-number field, as the extreme of its sign of each
-/// integer width in turn; if `parse` then rejects the same field as out of range, that error (the field's own
-/// allowed range, with the digits as written) replaces `error`. Any other outcome leaves
-/// `error` as it is: a field without an upper bound; a negative too-long integer in an
-/// unsigned field; digits written with `_` (the parser's value has none) or on a line
-/// without `=` (inside a multi-line array); or a second too-long integer further on, which
-/// the re-reading meets first. Without `retry`, `error` as it is: `parse` reads with
-/// `retry` false, so a file is read at most five times.
+/// integer width in turn (i64, then 32, 16 and 8 bits); the first reading in which `parse`
+/// rejects the same field as out of range gives the error (its allowed range, with the
+/// digits as written) that replaces `error`. That range is the field's own where `parse`
+/// checks one; for a whole-number field whose type cannot hold the extreme it is the type's
+/// ([`integer_outside_its_type`]), which a file's reader may then replace by the field's
+/// own (`Subject`'s whole numbers). Any other outcome leaves `error` as it is: a field
+/// without an upper bound; digits written with `_` (the parser's value has none) or on a
+/// line without `=` (inside a multi-line array); or a second too-long integer further on,
+/// which the re-reading meets first. Without `retry`, `error` as it is: `parse` reads with
+/// `retry` false, so a file is read at most six times (once, then up to five re-readings).
 pub(crate) fn name_the_fields_range<T>(
     text: &str,
     error: InputError,
@@ -414,9 +417,9 @@ pub(crate) fn convert_toml_error(ctx: &SourceContext, err: &toml::de::Error) -> 
 
 /// An integer that TOML stores but the field's integer type cannot ("invalid value: integer
 /// `-3`, expected u32"): out of range, the type's range allowed (a file's reader may name the
-/// field's own, `Subject`'s for its whole numbers). A value inside an inline table (a
-/// statistic's `{ mean = …, n = -6 }`, which serde reports as the whole table) names the key
-/// that holds it.
+/// field's own, `Subject`'s for its whole numbers). A value inside a one-line inline table of
+/// at most 60 characters (a statistic's `{ mean = …, n = -6 }`, which serde reports as the
+/// whole table) names the key that holds it when exactly one key does.
 fn integer_outside_its_type(
     ctx: &SourceContext,
     message: &str,
@@ -444,13 +447,15 @@ fn integer_outside_its_type(
     if let (Some(table), Some(text)) = (&field, written)
         && text.starts_with('{')
     {
-        let key = text
+        // The key holding that value, when exactly one does (else the table is named).
+        let keys: Vec<&str> = text
             .trim_matches(|c| c == '{' || c == '}')
             .split(',')
             .filter_map(|pair| pair.split_once('='))
-            .find(|(_, value)| value.trim() == digits)
-            .map(|(key, _)| key.trim().to_string());
-        if let Some(key) = key {
+            .filter(|(_, value)| value.trim() == digits)
+            .map(|(key, _)| key.trim())
+            .collect();
+        if let [key] = keys[..] {
             field = Some(format!("{table}.{key}"));
         }
     }
