@@ -236,6 +236,75 @@ fn sample_at(samples: &[PlantSample], t: f64, i: usize) -> f64 {
     a.q[i] + w * (b.q[i] - a.q[i])
 }
 
+/// The time windows of each side's first gait cycle and its toe-off percentages: the left
+/// cycle is the first stride (left HS to left HS); the right one runs from the stride's right
+/// HS to the next stride's, or, with one stride only, to the stride's end and on from its
+/// start (wrapped; a periodic gait assumed). The joint-angle curves here and the report's
+/// joint-moment curves are timed by it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleTiming {
+    /// Start (left HS) and duration of the first stride (s).
+    stride_start: f64,
+    stride_cycle: f64,
+    /// Right HS within the first stride and the right cycle's duration (s).
+    right_start: f64,
+    right_cycle: f64,
+    /// Whether the right cycle wraps around the stride (one stride only).
+    pub right_wrapped: bool,
+    /// Toe-off of the right and left side, % of their own cycles.
+    pub toe_off_pct: [f64; 2],
+}
+
+impl CycleTiming {
+    /// The timing of a first stride starting at `start_s` and lasting `cycle_s`, with its
+    /// right TO, right HS and left TO times `events` (s), and the next stride's right TO and
+    /// right HS when there is one (`next`).
+    pub fn new(start_s: f64, cycle_s: f64, events: [f64; 3], next: [Option<f64>; 2]) -> Self {
+        let [right_to, right_hs, left_to] = events;
+        let [next_to, next_hs] = next;
+        let right_cycle = next_hs
+            .map(|t| t - right_hs)
+            .filter(|c| *c > 0.0)
+            .unwrap_or(cycle_s);
+        // The right toe-off that ends the right cycle's stance: the next stride's, or this
+        // stride's shifted by one cycle.
+        let next_to = next_to.unwrap_or(right_to + cycle_s);
+        CycleTiming {
+            stride_start: start_s,
+            stride_cycle: cycle_s,
+            right_start: right_hs,
+            right_cycle,
+            right_wrapped: next_hs.is_none(),
+            toe_off_pct: [
+                100.0 * (next_to - right_hs) / right_cycle,
+                100.0 * (left_to - start_s) / cycle_s,
+            ],
+        }
+    }
+
+    /// Where a wrapped right cycle joins the stride's end to its start (% of the right cycle).
+    pub fn right_seam_pct(&self) -> Option<f64> {
+        self.right_wrapped.then(|| {
+            100.0 * (self.stride_start + self.stride_cycle - self.right_start) / self.right_cycle
+        })
+    }
+
+    /// The time (s) at `pct` % of `side`'s cycle.
+    pub fn time(&self, side: Side, pct: f64) -> f64 {
+        match side {
+            Side::Left => self.stride_start + pct / 100.0 * self.stride_cycle,
+            Side::Right => {
+                let t = self.right_start + pct / 100.0 * self.right_cycle;
+                if self.right_wrapped && t > self.stride_start + self.stride_cycle {
+                    t - self.stride_cycle
+                } else {
+                    t
+                }
+            }
+        }
+    }
+}
+
 /// The clinical joint angles over the first stride (see [`JointAngleCycles`]); `None` when the
 /// first stride is not complete.
 pub fn joint_angle_cycles(
@@ -247,14 +316,15 @@ pub fn joint_angle_cycles(
     if samples.len() < 2 {
         return None;
     }
-    let cycle = first.cycle_time_s;
     let [right_to, right_hs, left_to, _] = first.event_times_s;
+    let next = strides.get(1).map(|s| s.event_times_s);
+    let timing = CycleTiming::new(
+        first.start_s,
+        first.cycle_time_s,
+        [right_to, right_hs, left_to],
+        [next.map(|e| e[0]), next.map(|e| e[1])],
+    );
     let percent_gc: Vec<f64> = (0..=100).map(f64::from).collect();
-    let right_next_hs = strides.get(1).map(|s| s.event_times_s[1]);
-    let right_wrapped = right_next_hs.is_none();
-    let right_cycle = right_next_hs.map(|t| t - right_hs).unwrap_or(cycle);
-    let right_seam_pct =
-        right_wrapped.then(|| 100.0 * (first.start_s + cycle - right_hs) / right_cycle);
     let curve = |side: Side, joint: JointKind| -> Vec<f64> {
         let coordinate = 3
             + 3 * usize::from(side == Side::Left)
@@ -265,17 +335,7 @@ pub fn joint_angle_cycles(
         percent_gc
             .iter()
             .map(|&pct| {
-                let t = match side {
-                    Side::Left => first.start_s + pct / 100.0 * cycle,
-                    Side::Right => {
-                        let t = right_hs + pct / 100.0 * right_cycle;
-                        if right_wrapped && t > first.start_s + cycle {
-                            t - cycle
-                        } else {
-                            t
-                        }
-                    }
-                };
+                let t = timing.time(side, pct);
                 model_to_clinical_deg(joint, sample_at(samples, t, coordinate), clinical)
             })
             .collect()
@@ -287,23 +347,13 @@ pub fn joint_angle_cycles(
             curve(side, JointKind::Ankle),
         ]
     };
-    let right_to_pct = {
-        // The right toe-off that ends the right cycle's stance: the next stride's, or this
-        // stride's shifted by one cycle.
-        let next_to = strides
-            .get(1)
-            .map(|s| s.event_times_s[0])
-            .unwrap_or(right_to + cycle);
-        100.0 * (next_to - right_hs) / right_cycle
-    };
-    let left_to_pct = 100.0 * (left_to - first.start_s) / cycle;
     let (right, left) = (for_side(Side::Right), for_side(Side::Left));
     Some(JointAngleCycles {
         percent_gc,
         right,
         left,
-        toe_off_pct: [right_to_pct, left_to_pct],
-        right_seam_pct,
+        toe_off_pct: timing.toe_off_pct,
+        right_seam_pct: timing.right_seam_pct(),
     })
 }
 

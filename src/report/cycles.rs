@@ -1,6 +1,6 @@
-//! Each side's first gait cycle, from the stride events of `summary.json`, timed exactly as
-//! [`crate::evaluation::joint_angle_cycles`] times the joint-angle curves, and the joint
-//! moments over those cycles.
+//! Each side's first gait cycle, from the stride events of `summary.json`, timed by the same
+//! [`CycleTiming`] as [`crate::evaluation::joint_angle_cycles`] times the joint-angle curves,
+//! and the joint moments over those cycles.
 //!
 //! # Moment sign convention
 //!
@@ -23,73 +23,23 @@
 //! [`MomentBands`]: crate::subject::normative::MomentBands
 
 use super::files::{Stride, Trajectory};
+use crate::evaluation::CycleTiming;
 use crate::subject::{JointKind, Side};
 
-/// The time windows of each side's first cycle and the toe-off percentages.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct CycleTiming {
-    /// Start (left HS) and duration of the first stride (s).
-    stride_start: f64,
-    stride_cycle: f64,
-    /// Right HS within the first stride and the right cycle's duration (s).
-    right_start: f64,
-    right_cycle: f64,
-    /// Whether the right cycle wraps around the stride (one stride only).
-    pub right_wrapped: bool,
-    /// Toe-off of the right and left side, % of their own cycles.
-    pub toe_off_pct: [f64; 2],
-}
-
-impl CycleTiming {
-    /// The timing of the first of `strides`; `None` without a complete first stride.
-    pub fn from_strides(strides: &[&Stride]) -> Option<CycleTiming> {
-        let first = strides.first()?;
-        let start = first.start_s.filter(|t| t.is_finite())?;
-        let cycle = first.cycle_time_s.filter(|c| c.is_finite() && *c > 0.0)?;
-        let (right_to, right_hs, left_to) = (first.event(0)?, first.event(1)?, first.event(2)?);
-        let next = strides.get(1);
-        let right_next_hs = next.and_then(|s| s.event(1));
-        let right_cycle = right_next_hs
-            .map(|t| t - right_hs)
-            .filter(|c| *c > 0.0)
-            .unwrap_or(cycle);
-        // The right toe-off that ends the right cycle's stance: the next stride's, or this
-        // stride's shifted by one cycle.
-        let next_to = next.and_then(|s| s.event(0)).unwrap_or(right_to + cycle);
-        Some(CycleTiming {
-            stride_start: start,
-            stride_cycle: cycle,
-            right_start: right_hs,
-            right_cycle,
-            right_wrapped: right_next_hs.is_none(),
-            toe_off_pct: [
-                100.0 * (next_to - right_hs) / right_cycle,
-                100.0 * (left_to - start) / cycle,
-            ],
-        })
-    }
-
-    /// Where a wrapped right cycle joins the stride's end to its start (% of the right cycle).
-    pub fn right_seam_pct(&self) -> Option<f64> {
-        self.right_wrapped.then(|| {
-            100.0 * (self.stride_start + self.stride_cycle - self.right_start) / self.right_cycle
-        })
-    }
-
-    /// The time (s) at `pct` % of `side`'s cycle.
-    pub fn time(&self, side: Side, pct: f64) -> f64 {
-        match side {
-            Side::Left => self.stride_start + pct / 100.0 * self.stride_cycle,
-            Side::Right => {
-                let t = self.right_start + pct / 100.0 * self.right_cycle;
-                if self.right_wrapped && t > self.stride_start + self.stride_cycle {
-                    t - self.stride_cycle
-                } else {
-                    t
-                }
-            }
-        }
-    }
+/// The [`CycleTiming`] of the first of `strides` (the next one's events, if any, end the
+/// right cycle); `None` without a complete first stride.
+pub(crate) fn timing_from_strides(strides: &[&Stride]) -> Option<CycleTiming> {
+    let first = strides.first()?;
+    let start = first.start_s.filter(|t| t.is_finite())?;
+    let cycle = first.cycle_time_s.filter(|c| c.is_finite() && *c > 0.0)?;
+    let events = [first.event(0)?, first.event(1)?, first.event(2)?];
+    let next = strides.get(1);
+    Some(CycleTiming::new(
+        start,
+        cycle,
+        events,
+        [next.and_then(|s| s.event(0)), next.and_then(|s| s.event(1))],
+    ))
 }
 
 /// Linear interpolation of `values` (at ascending times `t`) at `x`, constant beyond the ends.
@@ -161,7 +111,7 @@ mod tests {
     #[test]
     fn one_stride_wraps_the_right_cycle() {
         let s = stride(0.0, [0.1, 0.5, 0.6, 1.0]);
-        let timing = CycleTiming::from_strides(&[&s]).unwrap();
+        let timing = timing_from_strides(&[&s]).unwrap();
         assert!(timing.right_wrapped);
         assert!((timing.time(Side::Left, 50.0) - 0.5).abs() < 1e-12);
         assert!((timing.time(Side::Right, 0.0) - 0.5).abs() < 1e-12);
@@ -178,11 +128,11 @@ mod tests {
             stride(0.0, [0.1, 0.5, 0.6, 1.0]),
             stride(1.0, [1.2, 1.7, 1.8, 2.2]),
         );
-        let timing = CycleTiming::from_strides(&[&a, &b]).unwrap();
+        let timing = timing_from_strides(&[&a, &b]).unwrap();
         assert!(!timing.right_wrapped);
         assert!((timing.time(Side::Right, 100.0) - 1.7).abs() < 1e-12);
         assert!((timing.toe_off_pct[0] - 100.0 * 0.7 / 1.2).abs() < 1e-9);
-        assert!(CycleTiming::from_strides(&[]).is_none());
+        assert!(timing_from_strides(&[]).is_none());
     }
 
     #[test]

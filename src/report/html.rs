@@ -7,8 +7,8 @@ use std::fmt::Write as _;
 
 use base64::Engine as _;
 
-use super::cycles::CycleTiming;
 use super::files::{Event, Stride, Summary};
+use crate::evaluation::CycleTiming;
 use crate::evaluation::EventKind;
 
 /// A plot to embed.

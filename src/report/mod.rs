@@ -37,7 +37,6 @@ use crate::plant::PlantSample;
 use crate::plots::{self, PlotError};
 use crate::subject::normative::{angle_bands, moment_bands};
 use crate::subject::{AngleSource, Side};
-use cycles::CycleTiming;
 use files::{Parameters, Trajectory};
 
 /// A report could not be built.
@@ -197,7 +196,7 @@ pub fn build(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     files::check_config(&path, &config)?;
 
     let strides = summary.complete_strides();
-    let timing = CycleTiming::from_strides(&strides);
+    let timing = cycles::timing_from_strides(&strides);
     let who = format!("{}, {}", summary.subject, summary.condition);
     let plots_dir = dir.join("plots");
     let mut drawn = Drawn {
