@@ -462,8 +462,8 @@ pub(crate) fn parse_subject(file: &str, text: &str) -> Result<Subject, InputErro
     parse_subject_once(file, text, true)
 }
 
-/// [`parse_subject`]; with `retry`, an integer too long for TOML is read again once to name
-/// its field's range ([`name_the_fields_range`], whose reading does not retry again).
+/// [`parse_subject`]; with `retry`, an integer too long for TOML makes the text be read again
+/// to name its field's range ([`name_the_fields_range`], whose readings do not retry).
 fn parse_subject_once(file: &str, text: &str, retry: bool) -> Result<Subject, InputError> {
     let ctx = SourceContext::new(file, text);
     if super::tomlpath::is_effectively_empty(text) {
@@ -481,7 +481,7 @@ fn parse_subject_once(file: &str, text: &str, retry: bool) -> Result<Subject, In
             (InputErrorKind::OutOfRange, _) => match error.field.as_deref() {
                 // The whole numbers' own ranges (`validate`), where the integer type's
                 // range was named.
-                Some("demographics.age_years") => error.allowed("0..=120 years"),
+                Some("demographics.age_years") => error.allowed(AGE_ALLOWED),
                 Some(f) if f.starts_with("gait.") && f.ends_with(".n") => error.allowed(N_ALLOWED),
                 _ => error,
             },
@@ -509,6 +509,10 @@ fn parse_subject_once(file: &str, text: &str, retry: bool) -> Result<Subject, In
 /// Allowed standing height (m) and body mass (kg) of a subject.
 const HEIGHT_RANGE_M: (f64, f64) = (1.0, 2.3);
 const MASS_RANGE_KG: (f64, f64) = (20.0, 250.0);
+
+/// The oldest age allowed (years), and the allowed range as the errors name it.
+const AGE_MAX_YEARS: u32 = 120;
+const AGE_ALLOWED: &str = "0..=120 years";
 
 /// The allowed values of a statistic's sample count `n`.
 const N_ALLOWED: &str =
@@ -547,12 +551,12 @@ fn validate(s: &Subject) -> Result<Vec<String>, InputError> {
             .allowed("letters, digits, '_' and '-', not empty"));
     }
     if let Avail::Value(age) = s.demographics.age_years
-        && age > 120
+        && age > AGE_MAX_YEARS
     {
         return Err(ctx
             .error(InputErrorKind::OutOfRange, "demographics.age_years")
             .value(age)
-            .allowed("0..=120 years"));
+            .allowed(AGE_ALLOWED));
     }
 
     let a = &s.anthropometry;

@@ -145,8 +145,8 @@ pub(crate) fn parse_condition(file: &str, text: &str) -> Result<Condition, Input
     parse_condition_once(file, text, true)
 }
 
-/// [`parse_condition`]; with `retry`, an integer too long for TOML is read again once to
-/// name its field's range ([`name_the_fields_range`], whose reading does not retry again).
+/// [`parse_condition`]; with `retry`, an integer too long for TOML makes the text be read
+/// again to name its field's range ([`name_the_fields_range`], whose readings do not retry).
 fn parse_condition_once(file: &str, text: &str, retry: bool) -> Result<Condition, InputError> {
     let ctx = SourceContext::new(file, text);
     if super::tomlpath::is_effectively_empty(text) {
