@@ -323,6 +323,8 @@ fn complete_run_gets_plots_motion_and_report() {
     assert!(html.contains(&format!("{:+.1} %", 100.0 * (1.0 - 1.14) / 1.14)));
     // The angle comparison and the solver table.
     assert!(html.contains("knee_flexion_r") && html.contains("<td>7.3</td>"));
+    // The fixture's one stride wraps the right cycle: the comparison says its rows are spliced.
+    assert!(html.contains("the right cycle is spliced"));
     assert!(html.contains("<td>SS2</td>"));
     assert!(html.contains("1 within the acceptance bounds"));
     // The six plots are embedded, nothing is fetched from elsewhere.

@@ -44,6 +44,9 @@ pub(crate) struct Summary {
     pub measured: Option<Measured>,
     #[serde(default)]
     pub angle_comparison: Vec<Comparison>,
+    /// Whether the right cycle of `angle_comparison` wraps around a single stride.
+    #[serde(default)]
+    pub right_cycle_wrapped: Option<bool>,
     #[serde(default)]
     pub continuity: Option<Continuity>,
     #[serde(default)]

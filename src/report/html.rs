@@ -388,8 +388,18 @@ fn comparison_table(out: &mut String, s: &Summary) {
     out.push_str(
         "</table>\n<p class=\"note\">Clinical angles (hip flexion, knee flexion, ankle \
          dorsiflexion positive) over each side's first cycle, against the Winter adult band \
-         (mean ± 1 SD) at 101 points.</p>\n",
+         (mean ± 1 SD) at 101 points.",
     );
+    if s.right_cycle_wrapped == Some(true) {
+        out.push_str(
+            " With one stride the right cycle is spliced: from the right heel strike to the \
+             stride's end, then on from the stride's start, as if the gait repeated exactly. \
+             Its rows compare those states at their phases; the curves step at the seam by \
+             the difference between the stride's end and start states (the plots mark it). \
+             A walk of two or more strides gives a continuous right cycle.",
+        );
+    }
+    out.push_str("</p>\n");
 }
 
 fn periods_table(out: &mut String, s: &Summary) {
@@ -505,5 +515,35 @@ mod tests {
         assert_eq!(relative(Some(1.1), Some(1.0)), "+10.0 %");
         assert_eq!(relative(Some(0.9), Some(1.0)), "-10.0 %");
         assert_eq!(relative(Some(0.9), Some(0.0)), "—");
+    }
+
+    /// The comparison's note says the right rows are spliced only when the run's right cycle
+    /// wraps around its one stride.
+    #[test]
+    fn the_comparison_notes_a_spliced_right_cycle() {
+        let summary = |wrapped: &str| -> Summary {
+            let text = format!(
+                r#"{{"status": "ok", "subject": "s", "condition": "normal",
+                "angle_comparison": [{{"name": "knee_flexion_r", "rms_deg": 1.0,
+                "max_abs_deg": 2.0, "within_1sd_pct": 50.0, "within_2sd_pct": 90.0,
+                "correlation": 0.9, "range_deg": 60.0, "normative_range_deg": 64.3}}]
+                {wrapped}}}"#
+            );
+            serde_json::from_str(&text).unwrap()
+        };
+        for (wrapped, spliced) in [
+            (r#", "right_cycle_wrapped": true"#, true),
+            (r#", "right_cycle_wrapped": false"#, false),
+            ("", false),
+        ] {
+            let mut out = String::new();
+            comparison_table(&mut out, &summary(wrapped));
+            assert!(out.contains("knee_flexion_r"));
+            assert_eq!(
+                out.contains("the right cycle is spliced"),
+                spliced,
+                "{wrapped}"
+            );
+        }
     }
 }
