@@ -19,7 +19,7 @@ pub enum StudyArg {
     /// Torque bases: Laguerre (the thesis's and variants) against cubic B-splines.
     Laguerre,
     /// Five strides of the six acceptance cases under four nearly equal inputs (about
-    /// 17 minutes on two cores).
+    /// 3 minutes on two cores).
     Strides,
 }
 
