@@ -497,7 +497,8 @@ fn assert_rejected_writing_nothing(args: &[&str], needles: &[&str], out_dir: &Pa
 }
 
 /// `gait study --offsets`: only the strides study takes them, each within ±1e-3 m/s; a bad
-/// list exits 2 naming the option, before any case runs, and writes nothing.
+/// list exits 2 naming the option, before any case runs, and writes nothing. So do
+/// `--subject` and `--condition` for another study, or naming no subject or condition.
 #[test]
 fn study_rejects_bad_offsets_with_status_2() {
     let tmp = scratch("offsets");
@@ -519,6 +520,31 @@ fn study_rejects_bad_offsets_with_status_2() {
         (
             vec!["study", "strides", "--offsets", "fast", "--out", &o],
             vec!["--offsets"],
+        ),
+        // `--subject` and `--condition` likewise: the strides study only, known names or
+        // readable files.
+        (
+            vec!["study", "ic", "--subject", "subject2", "--out", &o],
+            vec!["--subject", "strides"],
+        ),
+        (
+            vec!["study", "laguerre", "--condition", "normal", "--out", &o],
+            vec!["--condition", "strides"],
+        ),
+        (
+            vec!["study", "strides", "--subject", "subject3", "--out", &o],
+            vec!["subject3"],
+        ),
+        (
+            vec![
+                "study",
+                "strides",
+                "--condition",
+                "no_such.toml",
+                "--out",
+                &o,
+            ],
+            vec!["no_such.toml"],
         ),
     ] {
         assert_rejected_writing_nothing(&args, &needles, &out_dir);

@@ -18,8 +18,8 @@ pub enum StudyArg {
     Costs,
     /// Torque bases: Laguerre (the thesis's and variants) against cubic B-splines.
     Laguerre,
-    /// Five strides of the six acceptance cases under four nearly equal inputs (about
-    /// 3 minutes on two cores).
+    /// Five strides of the six acceptance cases (or of `--subject`, `--condition`) under four
+    /// nearly equal inputs (about 3 minutes on two cores for the six).
     Strides,
 }
 
@@ -48,6 +48,15 @@ pub struct StudyArgs {
     /// 0,1e-6,-1e-6,2e-6). Other offsets sample other runs of the same closed loop.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub offsets: Option<Vec<f64>>,
+    /// Strides study only: walk this subject (a built-in name or a subject file) instead of
+    /// Subjects 1, 2 and 4: the spread of its strides over the inputs is how far one
+    /// `gait simulate --strides 5` of it can be trusted.
+    #[arg(long)]
+    pub subject: Option<String>,
+    /// Strides study only: this condition (a built-in name or a condition file) instead of
+    /// both normal and afo-right.
+    #[arg(long)]
+    pub condition: Option<String>,
 }
 
 /// Runs `gait study`.
@@ -93,7 +102,33 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
             list.clone()
         }
     };
-    let cases = study::cases_with_offsets(kind, &base, &offsets)?;
+    let only_strides = |flag: &str| {
+        CliError::Input(format!(
+            "--{flag}: only the strides study takes a {flag} (not {})",
+            kind.name()
+        ))
+    };
+    let cases = match (&args.subject, &args.condition) {
+        (None, None) => study::cases_with_offsets(kind, &base, &offsets)?,
+        _ if kind != StudyKind::Strides => {
+            return Err(only_strides(if args.subject.is_some() {
+                "subject"
+            } else {
+                "condition"
+            }));
+        }
+        (subject, condition) => {
+            let subjects = match subject {
+                Some(s) => vec![s.as_str()],
+                None => study::STRIDE_STUDY_SUBJECTS.to_vec(),
+            };
+            let conditions = match condition {
+                Some(c) => vec![c.as_str()],
+                None => study::STRIDE_STUDY_CONDITIONS.to_vec(),
+            };
+            study::stride_cases(&base, &subjects, &conditions, &offsets)?
+        }
+    };
     if cases.is_empty() {
         return Err(CliError::Internal(format!(
             "study {}: no case could be set up (the preparatory double support did not end)",

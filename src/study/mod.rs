@@ -15,7 +15,9 @@
 //!   decision vector, effort and peak torques; then the closed loop.
 //! - `strides`: issue 6's five strides: Subjects 1, 2 and 4, normal and with the right rigid
 //!   AFO, each under nearly equal inputs (its double-support upward-velocity target moved by
-//!   offsets of about 1e-6 m/s), how many whole strides each walks before a fall or stumble.
+//!   offsets of about 1e-6 m/s), how many whole strides each walks before a fall or stumble;
+//!   or any one subject or condition (`stride_cases`), to see how far one run of it can be
+//!   trusted.
 //!
 //! Each case is independent and its result depends on its inputs alone, so the tables are the
 //! same for any number of jobs (timing columns aside, which `study.json` keeps apart).
@@ -219,6 +221,81 @@ pub const STRIDE_STUDY_OFFSETS_MPS: [f64; 4] = [0.0, 1e-6, -1e-6, 2e-6];
 
 /// Strides each case of the strides study walks.
 pub const STRIDE_STUDY_STRIDES: usize = 5;
+
+/// The strides study's subjects and conditions by default: issue 6's acceptance cases.
+pub const STRIDE_STUDY_SUBJECTS: [&str; 3] = ["subject1", "subject2", "subject4"];
+/// See [`STRIDE_STUDY_SUBJECTS`].
+pub const STRIDE_STUDY_CONDITIONS: [&str; 2] = ["normal", "afo-right"];
+
+/// The strides study's cases: every subject of `subjects` in every condition of
+/// `conditions` (built-in names or files, as `gait simulate` takes them), each under every
+/// offset of `offsets_mps` (m/s) added to its resolved double-support upward-velocity target,
+/// each run exactly as `gait simulate --config` with the offset target would run it. The
+/// cases are named by the built-in names as given, or by a file's subject id and condition
+/// name.
+pub fn stride_cases(
+    base: &MpcConfig,
+    subjects: &[&str],
+    conditions: &[&str],
+    offsets_mps: &[f64],
+) -> Result<Vec<Case>, InputError> {
+    // Each case's resolved target, once.
+    let mut resolved_cases = Vec::new();
+    for &subject in subjects {
+        for &condition in conditions {
+            let prepared = load(subject, condition, base.clone())?;
+            // A built-in as it was named (`afo-right`), a file by its subject id or
+            // condition name.
+            let inputs = &prepared.inputs;
+            let names = (
+                inputs
+                    .subject
+                    .builtin
+                    .map_or_else(|| inputs.subject.id.clone(), |_| subject.to_string()),
+                inputs
+                    .condition
+                    .builtin
+                    .map_or_else(|| inputs.condition.name.clone(), |_| condition.to_string()),
+            );
+            resolved_cases.push((
+                subject,
+                condition,
+                names,
+                prepared.targets.upward_velocity_mps,
+            ));
+        }
+    }
+    let mut out = Vec::new();
+    for (input, offset) in offsets_mps.iter().enumerate() {
+        for (subject, condition, (id, condition_name), resolved) in &resolved_cases {
+            let mut config = base.clone();
+            config.targets.upward_velocity_mps = Some(resolved + offset);
+            let label = config.configuration.clone();
+            let prepared = load(subject, condition, config)?;
+            let initial = prepared.initial.clone();
+            let record_interval_s = prepared.inputs.record_interval_s;
+            out.push(Case {
+                name: format!("{id}_{condition_name}_input{input}"),
+                config: label,
+                parameters: vec![
+                    ("subject".into(), id.clone()),
+                    ("condition".into(), condition_name.clone()),
+                    ("input".into(), input.to_string()),
+                    ("upward_velocity_offset_mps".into(), offset.to_string()),
+                    (
+                        "upward_velocity_target_mps".into(),
+                        (resolved + offset).to_string(),
+                    ),
+                ],
+                prepared,
+                initial,
+                settings: CycleSettings::strides(STRIDE_STUDY_STRIDES, record_interval_s),
+                open_loop: false,
+            });
+        }
+    }
+    Ok(out)
+}
 
 fn single_support_only() -> CycleSettings {
     CycleSettings::period(1, 0.002)
@@ -440,45 +517,12 @@ pub fn cases_with_offsets(
             }
         }
         StudyKind::Strides => {
-            // Each case's resolved target, once; then every input's case exactly as `gait
-            // simulate --config` with the offset target would run it.
-            let mut resolved_cases = Vec::new();
-            for subject in ["subject1", "subject2", "subject4"] {
-                for condition in ["normal", "afo-right"] {
-                    let resolved = load(subject, condition, base.clone())?
-                        .targets
-                        .upward_velocity_mps;
-                    resolved_cases.push((subject, condition, resolved));
-                }
-            }
-            for (input, offset) in strides_offsets_mps.iter().enumerate() {
-                for &(subject, condition, resolved) in &resolved_cases {
-                    let mut config = base.clone();
-                    config.targets.upward_velocity_mps = Some(resolved + offset);
-                    let label = config.configuration.clone();
-                    let prepared = load(subject, condition, config)?;
-                    let initial = prepared.initial.clone();
-                    let record_interval_s = prepared.inputs.record_interval_s;
-                    out.push(Case {
-                        name: format!("{subject}_{condition}_input{input}"),
-                        config: label,
-                        parameters: vec![
-                            ("subject".into(), subject.into()),
-                            ("condition".into(), condition.into()),
-                            ("input".into(), input.to_string()),
-                            ("upward_velocity_offset_mps".into(), offset.to_string()),
-                            (
-                                "upward_velocity_target_mps".into(),
-                                (resolved + offset).to_string(),
-                            ),
-                        ],
-                        prepared,
-                        initial,
-                        settings: CycleSettings::strides(STRIDE_STUDY_STRIDES, record_interval_s),
-                        open_loop: false,
-                    });
-                }
-            }
+            out = stride_cases(
+                base,
+                &STRIDE_STUDY_SUBJECTS,
+                &STRIDE_STUDY_CONDITIONS,
+                strides_offsets_mps,
+            )?;
         }
         StudyKind::Laguerre => {
             let reference = load("subject2", "normal", base.clone())?;
@@ -1169,6 +1213,10 @@ fn summary_markdown(
     detail: &str,
 ) -> String {
     let mut out = String::new();
+    let strides_question = format!(
+        "Five strides of {}, each under nearly equal inputs: its double-support upward-velocity target moved by small offsets (by default 0, +1e-6, -1e-6 and +2e-6 m/s, about 1e-9 of the objective; other offsets with `--offsets`; the detail below lists each input's). A stride counts when all four periods end by their events with no fall and no stumble (a step under `mpc.stumble_step_fraction` of the target); it is within the bounds when it also meets every single-cycle acceptance bound.",
+        stride_study_cases(outcomes)
+    );
     let (question, thesis) = match kind {
         StudyKind::Ic => (
             "Single support of Subject 4 from the 20 initial conditions of thesis Table 4.1 (pelvis position relative to the stance heel at toe-off, step length 0.7345 m, speed 1.3854 m/s), with the default and the faithful configuration. The stance foot is flat where a flat foot reaches the pelvis position, else it pivots on its heel by the least toe lift that does (column stance_toe_lift_m).",
@@ -1183,7 +1231,7 @@ fn summary_markdown(
             "The thesis compared the targets over double support only; its cycle had no real toe-off or heel strike.",
         ),
         StudyKind::Strides => (
-            "Five strides of Subjects 1, 2 and 4, normal and with the right rigid AFO (issue 6's cases), each under nearly equal inputs: its double-support upward-velocity target moved by small offsets (by default 0, +1e-6, -1e-6 and +2e-6 m/s, about 1e-9 of the objective; other offsets with `--offsets`; the detail below lists each input's). A stride counts when all four periods end by their events with no fall and no stumble (a step under `mpc.stumble_step_fraction` of the target); it is within the bounds when it also meets every single-cycle acceptance bound.",
+            strides_question.as_str(),
             "The thesis never completed one cycle.",
         ),
         StudyKind::Laguerre => (
@@ -1384,6 +1432,30 @@ fn bounds_pattern(within: &[bool]) -> String {
     within.iter().map(|&w| if w { 'y' } else { 'n' }).collect()
 }
 
+/// Which cases a strides study walked: issue 6's six by their description, other selections
+/// (`--subject`, `--condition`) as "subject condition" pairs in their order.
+fn stride_study_cases(outcomes: &[CaseOutcome]) -> String {
+    let mut pairs: Vec<(&str, &str)> = Vec::new();
+    for o in outcomes {
+        let pair = (
+            o.parameter("subject").unwrap_or_default(),
+            o.parameter("condition").unwrap_or_default(),
+        );
+        if !pairs.contains(&pair) {
+            pairs.push(pair);
+        }
+    }
+    let six: Vec<(&str, &str)> = STRIDE_STUDY_SUBJECTS
+        .iter()
+        .flat_map(|&s| STRIDE_STUDY_CONDITIONS.iter().map(move |&c| (s, c)))
+        .collect();
+    if pairs == six {
+        return "Subjects 1, 2 and 4, normal and with the right rigid AFO (issue 6's cases)".into();
+    }
+    let named: Vec<String> = pairs.iter().map(|(s, c)| format!("{s} {c}")).collect();
+    named.join(", ")
+}
+
 /// The strides study's totals: per input, the strides completed (within the bounds) of
 /// every case and their sum; then the mean over the inputs.
 fn strides_text(outcomes: &[CaseOutcome]) -> String {
@@ -1576,5 +1648,72 @@ mod tests {
             assert!((moved - 3e-6).abs() < 1e-12, "{}: {moved}", case.name);
             assert_eq!(case.name, reference.name);
         }
+        assert_eq!(cases[1].name, "subject1_afo-right_input0");
+    }
+
+    /// `--subject`, `--condition`: the chosen cases only, files named by their subject id and
+    /// condition name, built-ins as given; each the same run as in the full study; the
+    /// summary names them.
+    #[test]
+    fn the_strides_study_walks_a_chosen_subject_and_condition() {
+        let base = MpcConfig::default_preset();
+        let full = cases(StudyKind::Strides, &base).expect("inputs");
+        let chosen = stride_cases(
+            &base,
+            &["subjects/subject2.toml"],
+            &["afo-right", "subjects/conditions/normal.toml"],
+            &[0.0, 2e-6],
+        )
+        .expect("inputs");
+        let names: Vec<&str> = chosen.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "subject2_afo-right_input0",
+                "subject2_normal_input0",
+                "subject2_afo-right_input1",
+                "subject2_normal_input1",
+            ]
+        );
+        // The file's subject is the built-in one: the same resolved targets as the full
+        // study's input 0 and input 3 (offset 2e-6).
+        for (case, reference) in chosen
+            .iter()
+            .zip([&full[3], &full[2], &full[21], &full[20]])
+        {
+            assert_eq!(
+                case.prepared.targets.upward_velocity_mps.to_bits(),
+                reference.prepared.targets.upward_velocity_mps.to_bits(),
+                "{} against {}",
+                case.name,
+                reference.name
+            );
+            assert_eq!(case.initial.q, reference.initial.q, "{}", case.name);
+        }
+        let outcome = |name: &str, subject: &str, condition: &str| CaseOutcome {
+            name: name.into(),
+            parameters: vec![
+                ("subject".into(), subject.into()),
+                ("condition".into(), condition.into()),
+            ],
+            ..CaseOutcome::default()
+        };
+        let one = [outcome("a", "me", "brace"), outcome("b", "me", "brace")];
+        assert_eq!(stride_study_cases(&one), "me brace");
+        let parameter = |case: &Case, key: &str| {
+            let (_, value) = case.parameters.iter().find(|(k, _)| k == key).expect(key);
+            value.clone()
+        };
+        let six: Vec<CaseOutcome> = full[..6]
+            .iter()
+            .map(|c| {
+                outcome(
+                    &c.name,
+                    &parameter(c, "subject"),
+                    &parameter(c, "condition"),
+                )
+            })
+            .collect();
+        assert!(stride_study_cases(&six).contains("issue 6's cases"));
     }
 }
