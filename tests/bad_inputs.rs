@@ -498,9 +498,10 @@ fn assert_rejected_writing_nothing(args: &[&str], needles: &[&str], out_dir: &Pa
 
 /// `gait study --offsets`: only the strides study takes them, each within ±1e-3 m/s; a bad
 /// list exits 2 naming the option, before any case runs, and writes nothing. So do
-/// `--subject` and `--condition` for another study, or naming no subject or condition.
+/// `--subject` and `--condition` for another study, or naming an unknown subject or
+/// condition.
 #[test]
-fn study_rejects_bad_offsets_with_status_2() {
+fn study_rejects_bad_offsets_subjects_and_conditions_with_status_2() {
     let tmp = scratch("offsets");
     let out_dir = tmp.join("study");
     let o = out_dir.to_string_lossy().into_owned();

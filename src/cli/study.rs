@@ -118,14 +118,8 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
             }));
         }
         (subject, condition) => {
-            let subjects = match subject {
-                Some(s) => vec![s.as_str()],
-                None => study::STRIDE_STUDY_SUBJECTS.to_vec(),
-            };
-            let conditions = match condition {
-                Some(c) => vec![c.as_str()],
-                None => study::STRIDE_STUDY_CONDITIONS.to_vec(),
-            };
+            let (subjects, conditions) =
+                study::stride_selection(subject.as_deref(), condition.as_deref());
             study::stride_cases(&base, &subjects, &conditions, &offsets)?
         }
     };

@@ -392,11 +392,11 @@ fn comparison_table(out: &mut String, s: &Summary) {
     );
     if s.right_cycle_wrapped == Some(true) {
         out.push_str(
-            " With one stride the right cycle is spliced: from the right heel strike to the \
-             stride's end, then on from the stride's start, as if the gait repeated exactly. \
-             Its rows compare those states at their phases; the curves step at the seam by \
-             the difference between the stride's end and start states (the plots mark it). \
-             A walk of two or more strides gives a continuous right cycle.",
+            " With only one complete stride the right cycle is spliced: from the right heel \
+             strike to the stride's end, then on from the stride's start, as if the gait \
+             repeated exactly. The right rows compare this spliced curve with the band; it \
+             steps at the seam by the difference between the stride's end and start states \
+             (the plots mark it). Two or more complete strides give a continuous right cycle.",
         );
     }
     out.push_str("</p>\n");

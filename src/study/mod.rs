@@ -47,7 +47,8 @@ pub enum StudyKind {
     Costs,
     /// Torque bases (Laguerre vs B-spline).
     Laguerre,
-    /// Five-stride walks of the six acceptance cases under four nearly equal inputs.
+    /// Five-stride walks of the six acceptance cases (or of a chosen subject and condition)
+    /// under four nearly equal inputs.
     Strides,
 }
 
@@ -227,12 +228,25 @@ pub const STRIDE_STUDY_SUBJECTS: [&str; 3] = ["subject1", "subject2", "subject4"
 /// See [`STRIDE_STUDY_SUBJECTS`].
 pub const STRIDE_STUDY_CONDITIONS: [&str; 2] = ["normal", "afo-right"];
 
+/// The subjects and conditions of a strides study asked for one subject or condition or
+/// both (`gait study strides --subject S --condition C`): the one given, else the defaults
+/// ([`STRIDE_STUDY_SUBJECTS`], [`STRIDE_STUDY_CONDITIONS`]).
+pub fn stride_selection<'a>(
+    subject: Option<&'a str>,
+    condition: Option<&'a str>,
+) -> (Vec<&'a str>, Vec<&'a str>) {
+    (
+        subject.map_or_else(|| STRIDE_STUDY_SUBJECTS.to_vec(), |s| vec![s]),
+        condition.map_or_else(|| STRIDE_STUDY_CONDITIONS.to_vec(), |c| vec![c]),
+    )
+}
+
 /// The strides study's cases: every subject of `subjects` in every condition of
 /// `conditions` (built-in names or files, as `gait simulate` takes them), each under every
 /// offset of `offsets_mps` (m/s) added to its resolved double-support upward-velocity target,
 /// each run exactly as `gait simulate --config` with the offset target would run it. The
-/// cases are named by the built-in names as given, or by a file's subject id and condition
-/// name.
+/// cases are named by the subject's id and the condition's name (a built-in condition's
+/// spelt as in [`STRIDE_STUDY_CONDITIONS`], `afo-right`).
 pub fn stride_cases(
     base: &MpcConfig,
     subjects: &[&str],
@@ -244,18 +258,15 @@ pub fn stride_cases(
     for &subject in subjects {
         for &condition in conditions {
             let prepared = load(subject, condition, base.clone())?;
-            // A built-in as it was named (`afo-right`), a file by its subject id or
-            // condition name.
+            // A built-in by its name (a condition's as the full study spells it,
+            // `afo-right`, however it was given), a file by its subject id or condition name.
             let inputs = &prepared.inputs;
             let names = (
-                inputs
-                    .subject
-                    .builtin
-                    .map_or_else(|| inputs.subject.id.clone(), |_| subject.to_string()),
-                inputs
-                    .condition
-                    .builtin
-                    .map_or_else(|| inputs.condition.name.clone(), |_| condition.to_string()),
+                inputs.subject.id.clone(),
+                inputs.condition.builtin.map_or_else(
+                    || inputs.condition.name.clone(),
+                    |builtin| builtin.replace('_', "-"),
+                ),
             );
             resolved_cases.push((
                 subject,
@@ -1077,8 +1088,8 @@ fn write_plots(
         })
         .filter(|o| !o.compared_angles.is_empty())
         .collect();
-    // The strides study: the six cases of its first input (the others are nearly equal
-    // inputs of the same cases; their outcomes are in the table).
+    // The strides study: the cases of its first input (the six, or the chosen ones; the
+    // others are nearly equal inputs of the same cases, their outcomes in the table).
     let first_input = |o: &CaseOutcome| o.parameter("input").is_none_or(|input| input == "0");
     let shown: Vec<&CaseOutcome> = shown
         .into_iter()
@@ -1213,10 +1224,14 @@ fn summary_markdown(
     detail: &str,
 ) -> String {
     let mut out = String::new();
-    let strides_question = format!(
-        "Five strides of {}, each under nearly equal inputs: its double-support upward-velocity target moved by small offsets (by default 0, +1e-6, -1e-6 and +2e-6 m/s, about 1e-9 of the objective; other offsets with `--offsets`; the detail below lists each input's). A stride counts when all four periods end by their events with no fall and no stumble (a step under `mpc.stumble_step_fraction` of the target); it is within the bounds when it also meets every single-cycle acceptance bound.",
-        stride_study_cases(outcomes)
-    );
+    let strides_question = if kind != StudyKind::Strides {
+        String::new()
+    } else {
+        format!(
+            "Five strides of {}, each under nearly equal inputs: its double-support upward-velocity target moved by small offsets (by default 0, +1e-6, -1e-6 and +2e-6 m/s, about 1e-9 of the objective; other offsets with `--offsets`; the detail below lists each input's). A stride counts when all four periods end by their events with no fall and no stumble (a step under `mpc.stumble_step_fraction` of the target); it is within the bounds when it also meets every single-cycle acceptance bound.",
+            stride_study_cases(outcomes)
+        )
+    };
     let (question, thesis) = match kind {
         StudyKind::Ic => (
             "Single support of Subject 4 from the 20 initial conditions of thesis Table 4.1 (pelvis position relative to the stance heel at toe-off, step length 0.7345 m, speed 1.3854 m/s), with the default and the faithful configuration. The stance foot is flat where a flat foot reaches the pelvis position, else it pivots on its heel by the least toe lift that does (column stance_toe_lift_m).",
@@ -1651,45 +1666,80 @@ mod tests {
         assert_eq!(cases[1].name, "subject1_afo-right_input0");
     }
 
-    /// `--subject`, `--condition`: the chosen cases only, files named by their subject id and
-    /// condition name, built-ins as given; each the same run as in the full study; the
-    /// summary names them.
+    /// `--subject`, `--condition`: the chosen cases only, a file named by its subject id (not
+    /// its file name), a built-in condition spelt as in the full study however it is given;
+    /// each the same run as the full study's; the summary names them.
     #[test]
     fn the_strides_study_walks_a_chosen_subject_and_condition() {
         let base = MpcConfig::default_preset();
         let full = cases(StudyKind::Strides, &base).expect("inputs");
+        // Subject 2 under another id, in a file of another name.
+        let dir = std::env::temp_dir().join(format!("gaitmpc-stride-cases-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("walker.toml");
+        let text = crate::subject::builtin_subject_text("subject2").expect("a built-in");
+        std::fs::write(
+            &file,
+            text.replacen("id = \"subject2\"", "id = \"mine\"", 1),
+        )
+        .unwrap();
         let chosen = stride_cases(
             &base,
-            &["subjects/subject2.toml"],
-            &["afo-right", "subjects/conditions/normal.toml"],
+            &[file.to_str().unwrap()],
+            &["afo_right", "subjects/conditions/normal.toml"],
             &[0.0, 2e-6],
         )
         .expect("inputs");
+        std::fs::remove_dir_all(&dir).unwrap();
         let names: Vec<&str> = chosen.iter().map(|c| c.name.as_str()).collect();
         assert_eq!(
             names,
             [
-                "subject2_afo-right_input0",
-                "subject2_normal_input0",
-                "subject2_afo-right_input1",
-                "subject2_normal_input1",
+                "mine_afo-right_input0",
+                "mine_normal_input0",
+                "mine_afo-right_input1",
+                "mine_normal_input1",
             ]
         );
-        // The file's subject is the built-in one: the same resolved targets as the full
-        // study's input 0 and input 3 (offset 2e-6).
+        // The same runs as the full study's Subject 2 at input 0 and input 3 (offset 2e-6):
+        // the parameters but the subject's name and the input's number, the targets, the
+        // start and the settings.
         for (case, reference) in chosen
             .iter()
             .zip([&full[3], &full[2], &full[21], &full[20]])
         {
+            let at = format!("{} against {}", case.name, reference.name);
+            assert_eq!(
+                case.parameters[0],
+                ("subject".into(), "mine".into()),
+                "{at}"
+            );
+            // The input's number differs (the chosen offsets are numbered afresh).
+            assert_eq!(case.parameters[1], reference.parameters[1], "{at}");
+            assert_eq!(case.parameters[3..], reference.parameters[3..], "{at}");
             assert_eq!(
                 case.prepared.targets.upward_velocity_mps.to_bits(),
                 reference.prepared.targets.upward_velocity_mps.to_bits(),
-                "{} against {}",
-                case.name,
-                reference.name
+                "{at}"
             );
-            assert_eq!(case.initial.q, reference.initial.q, "{}", case.name);
+            assert_eq!(
+                case.prepared.targets.step_length_m.to_bits(),
+                reference.prepared.targets.step_length_m.to_bits(),
+                "{at}"
+            );
+            assert_eq!(case.initial.q, reference.initial.q, "{at}");
+            assert_eq!(case.initial.qd, reference.initial.qd, "{at}");
+            assert_eq!(case.settings.strides, reference.settings.strides, "{at}");
         }
+        // One flag alone: the other list stays the default's.
+        assert_eq!(
+            stride_selection(Some("me.toml"), None),
+            (vec!["me.toml"], STRIDE_STUDY_CONDITIONS.to_vec())
+        );
+        assert_eq!(
+            stride_selection(None, Some("brace")),
+            (STRIDE_STUDY_SUBJECTS.to_vec(), vec!["brace"])
+        );
         let outcome = |name: &str, subject: &str, condition: &str| CaseOutcome {
             name: name.into(),
             parameters: vec![
