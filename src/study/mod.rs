@@ -1447,9 +1447,8 @@ fn bounds_pattern(within: &[bool]) -> String {
     within.iter().map(|&w| if w { 'y' } else { 'n' }).collect()
 }
 
-/// Which cases a strides study walked: issue 6's six by their description, other selections
-/// (`--subject`, `--condition`) as "subject condition" pairs in their order.
-fn stride_study_cases(outcomes: &[CaseOutcome]) -> String {
+/// The distinct (subject, condition) parameters of `outcomes`, in their order.
+fn subject_condition_pairs(outcomes: &[CaseOutcome]) -> Vec<(&str, &str)> {
     let mut pairs: Vec<(&str, &str)> = Vec::new();
     for o in outcomes {
         let pair = (
@@ -1460,6 +1459,13 @@ fn stride_study_cases(outcomes: &[CaseOutcome]) -> String {
             pairs.push(pair);
         }
     }
+    pairs
+}
+
+/// Which cases a strides study walked: issue 6's six by their description, other selections
+/// (`--subject`, `--condition`) as "subject condition" pairs in their order.
+fn stride_study_cases(outcomes: &[CaseOutcome]) -> String {
+    let pairs = subject_condition_pairs(outcomes);
     let six: Vec<(&str, &str)> = STRIDE_STUDY_SUBJECTS
         .iter()
         .flat_map(|&s| STRIDE_STUDY_CONDITIONS.iter().map(move |&c| (s, c)))
@@ -1520,6 +1526,61 @@ fn strides_text(outcomes: &[CaseOutcome]) -> String {
     if !totals.is_empty() {
         let mean = totals.iter().sum::<usize>() as f64 / totals.len() as f64;
         let _ = writeln!(out, "mean over the inputs: {mean:.2} strides");
+    }
+    if inputs.len() > 1 {
+        out.push_str(&stride_spread_text(outcomes));
+    }
+    out
+}
+
+/// Per case of the strides study, the range over its inputs of the strides completed and of
+/// the first cycle's metrics: how far one run of that case can be trusted.
+fn stride_spread_text(outcomes: &[CaseOutcome]) -> String {
+    let mut out = String::from(
+        "spread over the inputs, per case (strides completed; first cycle: cycle time, steps \
+         L / R, stance L / R):\n",
+    );
+    for (subject, condition) in subject_condition_pairs(outcomes) {
+        let runs: Vec<&CaseOutcome> = outcomes
+            .iter()
+            .filter(|o| {
+                o.parameter("subject") == Some(subject)
+                    && o.parameter("condition") == Some(condition)
+            })
+            .collect();
+        let strides: Vec<f64> = runs.iter().map(|o| o.strides_completed() as f64).collect();
+        let metrics: Vec<&crate::evaluation::StrideMetrics> =
+            runs.iter().filter_map(|o| o.metrics.as_ref()).collect();
+        let range = |values: &[f64], digits: usize| {
+            let low = values.iter().copied().fold(f64::INFINITY, f64::min);
+            let high = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            format!("{low:.digits$}–{high:.digits$}")
+        };
+        let mean = strides.iter().sum::<f64>() / strides.len() as f64;
+        let mut line = format!(
+            "  {subject} {condition}: strides {} (mean {mean:.2})",
+            range(&strides, 0)
+        );
+        if metrics.is_empty() {
+            line.push_str("; no first cycle completed");
+        } else {
+            let of = |f: fn(&crate::evaluation::StrideMetrics) -> f64| -> Vec<f64> {
+                metrics.iter().map(|m| f(m)).collect()
+            };
+            let _ = write!(
+                line,
+                "; {} of {} first cycles: cycle {} s, steps L {} m / R {} m, stance L {} % / R {} %",
+                metrics.len(),
+                runs.len(),
+                range(&of(|m| m.cycle_time_s), 3),
+                range(&of(|m| m.step_length_left_m), 3),
+                range(&of(|m| m.step_length_right_m), 3),
+                range(&of(|m| m.stance_pct_left), 1),
+                range(&of(|m| m.stance_pct_right), 1),
+            );
+        }
+        out.push_str(&line);
+        out.push('\n');
     }
     out
 }
@@ -1748,6 +1809,49 @@ mod tests {
             ],
             ..CaseOutcome::default()
         };
+        // The spread over the inputs: strides and the first cycle's metrics, min–max.
+        let stride = |cycle_time_s: f64, step_m: f64| crate::evaluation::StrideMetrics {
+            start_s: 0.0,
+            cycle_time_s,
+            stride_length_m: 2.0 * step_m,
+            step_length_left_m: step_m,
+            step_length_right_m: step_m + 0.01,
+            speed_mps: 1.0,
+            cadence_steps_per_min: 100.0,
+            stance_pct_left: 60.0,
+            stance_pct_right: 61.25,
+            double_support_pct: 20.0,
+            event_times_s: [0.1, 0.5, 0.6, cycle_time_s],
+        };
+        let walked = |input: &str, verdicts: Vec<bool>, metrics| CaseOutcome {
+            parameters: vec![
+                ("subject".into(), "me".into()),
+                ("condition".into(), "brace".into()),
+                ("input".into(), input.into()),
+            ],
+            stride_verdicts: verdicts,
+            metrics,
+            ..CaseOutcome::default()
+        };
+        let runs = [
+            walked("0", vec![true], Some(stride(1.2, 0.7))),
+            walked("1", vec![true, false, false], Some(stride(1.25, 0.72))),
+            walked("2", vec![], None),
+        ];
+        let text = strides_text(&runs);
+        assert!(
+            text.contains(
+                "  me brace: strides 0–3 (mean 1.33); 2 of 3 first cycles: cycle 1.200–1.250 s, \
+                 steps L 0.700–0.720 m / R 0.710–0.730 m, stance L 60.0–60.0 % / R 61.2–61.2 %"
+            ),
+            "{text}"
+        );
+        assert!(
+            !strides_text(&runs[..1]).contains("spread"),
+            "one input: no spread"
+        );
+        let none = [walked("0", vec![], None), walked("1", vec![], None)];
+        assert!(strides_text(&none).contains("me brace: strides 0–0 (mean 0.00); no first cycle"));
         let one = [outcome("a", "me", "brace"), outcome("b", "me", "brace")];
         assert_eq!(stride_study_cases(&one), "me brace");
         let parameter = |case: &Case, key: &str| {
