@@ -102,7 +102,12 @@ pub struct MpcSettings {
     pub step_iterations: usize,
     /// Wall-time cap of one MPC step's solve (s); the first step of a period gets four times
     /// as much. A safety net only: a cap that binds makes the result depend on the machine's
-    /// speed, so the default (30 s) never binds and the iteration caps decide.
+    /// speed, so the iteration caps decide, and the default is the largest value allowed,
+    /// 600 s (2400 s for a first step). The slowest step measured takes 0.26 s with the
+    /// default preset and 4.2 s with the faithful one (stop 29, this VM), so the cap binds
+    /// only on a machine some 500 times slower. At 30 s (until stop 29) the faithful
+    /// preset's first single-support solve hit it under an emulation 50–60× slower, and an
+    /// unoptimised build, 10–50× slower, could have too (docs/mpc.md).
     pub step_wall_time_s: f64,
     /// Whether single support plans its contact change (stance heel-off, or foot flat of a
     /// stance foot on its heel) inside the horizon, at a time that is a decision variable.
@@ -654,7 +659,7 @@ impl MpcConfig {
                 min_horizon_s: 0.04,
                 first_step_iterations: 300,
                 step_iterations: 8,
-                step_wall_time_s: 30.0,
+                step_wall_time_s: 600.0,
                 apply_improving_plans: false,
                 recovery_iterations: 40,
                 recovery_solves: 6,
