@@ -1137,21 +1137,34 @@ fn write_plots(
     Ok(written)
 }
 
-/// Add `point` to the group named `label`, a new group (after the others) for a new label:
+/// Add `item` to the group named `label`, a new group (after the others) for a new label:
 /// groups in the order their labels first appear.
-fn push_grouped(
-    labels: &mut Vec<String>,
-    groups: &mut Vec<Vec<(f64, f64)>>,
-    label: String,
-    point: (f64, f64),
-) {
+fn push_grouped<T>(labels: &mut Vec<String>, groups: &mut Vec<Vec<T>>, label: String, item: T) {
     match labels.iter().position(|l| *l == label) {
-        Some(i) => groups[i].push(point),
+        Some(i) => groups[i].push(item),
         None => {
             labels.push(label);
-            groups.push(vec![point]);
+            groups.push(vec![item]);
         }
     }
+}
+
+/// A strides-study case's subject and condition, "subject condition" (its inputs aside).
+fn case_label(outcome: &CaseOutcome) -> String {
+    format!(
+        "{} {}",
+        outcome.parameter("subject").unwrap_or_default(),
+        outcome.parameter("condition").unwrap_or_default()
+    )
+}
+
+/// `outcomes` grouped by [`case_label`], the groups in the order their cases first appear.
+fn outcomes_by_case(outcomes: &[CaseOutcome]) -> (Vec<String>, Vec<Vec<&CaseOutcome>>) {
+    let (mut cases, mut groups) = (Vec::new(), Vec::new());
+    for o in outcomes {
+        push_grouped(&mut cases, &mut groups, case_label(o), o);
+    }
+    (cases, groups)
 }
 
 /// The strides study's outcome at a glance: per case (one colour each), the strides it
@@ -1161,11 +1174,7 @@ fn strides_plot(plots: &Path, outcomes: &[CaseOutcome]) -> Result<(), crate::plo
     let mut cases: Vec<String> = Vec::new();
     let mut points: Vec<Vec<(f64, f64)>> = Vec::new();
     for o in outcomes {
-        let case = format!(
-            "{} {}",
-            o.parameter("subject").unwrap_or_default(),
-            o.parameter("condition").unwrap_or_default()
-        );
+        let case = case_label(o);
         let Some(input) = o.parameter("input").and_then(|i| i.parse::<f64>().ok()) else {
             continue;
         };
@@ -1447,34 +1456,22 @@ fn bounds_pattern(within: &[bool]) -> String {
     within.iter().map(|&w| if w { 'y' } else { 'n' }).collect()
 }
 
-/// The distinct (subject, condition) parameters of `outcomes`, in their order.
-fn subject_condition_pairs(outcomes: &[CaseOutcome]) -> Vec<(&str, &str)> {
-    let mut pairs: Vec<(&str, &str)> = Vec::new();
-    for o in outcomes {
-        let pair = (
-            o.parameter("subject").unwrap_or_default(),
-            o.parameter("condition").unwrap_or_default(),
-        );
-        if !pairs.contains(&pair) {
-            pairs.push(pair);
-        }
-    }
-    pairs
-}
-
 /// Which cases a strides study walked: issue 6's six by their description, other selections
 /// (`--subject`, `--condition`) as "subject condition" pairs in their order.
 fn stride_study_cases(outcomes: &[CaseOutcome]) -> String {
-    let pairs = subject_condition_pairs(outcomes);
-    let six: Vec<(&str, &str)> = STRIDE_STUDY_SUBJECTS
+    let (cases, _) = outcomes_by_case(outcomes);
+    let six: Vec<String> = STRIDE_STUDY_SUBJECTS
         .iter()
-        .flat_map(|&s| STRIDE_STUDY_CONDITIONS.iter().map(move |&c| (s, c)))
+        .flat_map(|&s| {
+            STRIDE_STUDY_CONDITIONS
+                .iter()
+                .map(move |&c| format!("{s} {c}"))
+        })
         .collect();
-    if pairs == six {
+    if cases == six {
         return "Subjects 1, 2 and 4, normal and with the right rigid AFO (issue 6's cases)".into();
     }
-    let named: Vec<String> = pairs.iter().map(|(s, c)| format!("{s} {c}")).collect();
-    named.join(", ")
+    cases.join(", ")
 }
 
 /// The strides study's totals: per input, the strides completed (within the bounds) of
@@ -1507,9 +1504,8 @@ fn strides_text(outcomes: &[CaseOutcome]) -> String {
             .iter()
             .map(|o| {
                 format!(
-                    "{} {} {} ({}, {})",
-                    o.parameter("subject").unwrap_or_default(),
-                    o.parameter("condition").unwrap_or_default(),
+                    "{} {} ({}, {})",
+                    case_label(o),
                     o.strides_completed(),
                     o.strides_within_bounds(),
                     bounds_pattern(&o.stride_verdicts)
@@ -1540,14 +1536,8 @@ fn stride_spread_text(outcomes: &[CaseOutcome]) -> String {
         "spread over the inputs, per case (strides completed; first cycle: cycle time, steps \
          L / R, stance L / R):\n",
     );
-    for (subject, condition) in subject_condition_pairs(outcomes) {
-        let runs: Vec<&CaseOutcome> = outcomes
-            .iter()
-            .filter(|o| {
-                o.parameter("subject") == Some(subject)
-                    && o.parameter("condition") == Some(condition)
-            })
-            .collect();
+    let (cases, groups) = outcomes_by_case(outcomes);
+    for (case, runs) in cases.iter().zip(&groups) {
         let strides: Vec<f64> = runs.iter().map(|o| o.strides_completed() as f64).collect();
         let metrics: Vec<&crate::evaluation::StrideMetrics> =
             runs.iter().filter_map(|o| o.metrics.as_ref()).collect();
@@ -1557,10 +1547,7 @@ fn stride_spread_text(outcomes: &[CaseOutcome]) -> String {
             format!("{low:.digits$}–{high:.digits$}")
         };
         let mean = strides.iter().sum::<f64>() / strides.len() as f64;
-        let mut line = format!(
-            "  {subject} {condition}: strides {} (mean {mean:.2})",
-            range(&strides, 0)
-        );
+        let mut line = format!("  {case}: strides {} (mean {mean:.2})", range(&strides, 0));
         if metrics.is_empty() {
             line.push_str("; no first cycle completed");
         } else {
