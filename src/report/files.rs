@@ -44,9 +44,6 @@ pub(crate) struct Summary {
     pub measured: Option<Measured>,
     #[serde(default)]
     pub angle_comparison: Vec<Comparison>,
-    /// Whether the right cycle of `angle_comparison` wraps around the one complete stride.
-    #[serde(default)]
-    pub right_cycle_wrapped: Option<bool>,
     #[serde(default)]
     pub continuity: Option<Continuity>,
     #[serde(default)]

@@ -139,7 +139,7 @@ pub(crate) fn page(p: &Page<'_>) -> String {
     run_table(&mut out, p);
     events_table(&mut out, p);
     metrics_table(&mut out, s);
-    comparison_table(&mut out, s);
+    comparison_table(&mut out, s, p.timing.is_some_and(|t| t.right_wrapped));
     periods_table(&mut out, s);
     plots(&mut out, p);
     let _ = writeln!(
@@ -359,7 +359,9 @@ fn metrics_table(out: &mut String, s: &Summary) {
     );
 }
 
-fn comparison_table(out: &mut String, s: &Summary) {
+/// The joint-angle comparison; `right_wrapped`: whether the right cycle wraps around the one
+/// complete stride ([`CycleTiming`], as the toe-off note has it).
+fn comparison_table(out: &mut String, s: &Summary, right_wrapped: bool) {
     out.push_str("<h2>Joint angles against the normative band</h2>\n");
     if s.angle_comparison.is_empty() {
         out.push_str("<p>No comparison: the first gait cycle did not complete.</p>\n");
@@ -390,7 +392,7 @@ fn comparison_table(out: &mut String, s: &Summary) {
          dorsiflexion positive) over each side's first cycle, against the Winter adult band \
          (mean ± 1 SD) at 101 points.",
     );
-    if s.right_cycle_wrapped == Some(true) {
+    if right_wrapped {
         out.push_str(
             " With only one complete stride the right cycle is spliced: from the right heel \
              strike to the stride's end, then on from the stride's start, as if the gait \
@@ -521,27 +523,20 @@ mod tests {
     /// wraps around its one stride.
     #[test]
     fn the_comparison_notes_a_spliced_right_cycle() {
-        let summary = |wrapped: &str| -> Summary {
-            let text = format!(
-                r#"{{"status": "ok", "subject": "s", "condition": "normal",
-                "angle_comparison": [{{"name": "knee_flexion_r", "rms_deg": 1.0,
-                "max_abs_deg": 2.0, "within_1sd_pct": 50.0, "within_2sd_pct": 90.0,
-                "correlation": 0.9, "range_deg": 60.0, "normative_range_deg": 64.3}}]
-                {wrapped}}}"#
-            );
-            serde_json::from_str(&text).unwrap()
-        };
-        for (wrapped, spliced) in [
-            (r#", "right_cycle_wrapped": true"#, true),
-            (r#", "right_cycle_wrapped": false"#, false),
-            ("", false),
-        ] {
+        let summary: Summary = serde_json::from_str(
+            r#"{"status": "ok", "subject": "s", "condition": "normal",
+            "angle_comparison": [{"name": "knee_flexion_r", "rms_deg": 1.0,
+            "max_abs_deg": 2.0, "within_1sd_pct": 50.0, "within_2sd_pct": 90.0,
+            "correlation": 0.9, "range_deg": 60.0, "normative_range_deg": 64.3}]}"#,
+        )
+        .unwrap();
+        for wrapped in [true, false] {
             let mut out = String::new();
-            comparison_table(&mut out, &summary(wrapped));
+            comparison_table(&mut out, &summary, wrapped);
             assert!(out.contains("knee_flexion_r"));
             assert_eq!(
                 out.contains("the right cycle is spliced"),
-                spliced,
+                wrapped,
                 "{wrapped}"
             );
         }
