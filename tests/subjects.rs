@@ -351,6 +351,35 @@ fn a_subject_without_normal_gait_is_warned_about() {
     }
 }
 
+/// A subject file that kept a built-in subject's id is warned about (its runs would be
+/// labelled like the built-in's); the built-in itself and a file with an id of its own are not.
+#[test]
+fn a_file_under_a_built_in_id_is_warned_about() {
+    let text = builtin_subject_text("subject2").expect("a built-in subject");
+    let copy = parse_subject("my_subject.toml", text).expect("it loads");
+    let warning = builtin_id_warning(&copy).expect("a warning");
+    assert!(
+        warning.starts_with("my_subject.toml: id = \"subject2\""),
+        "{warning}"
+    );
+    let own_id = text.replacen("id = \"subject2\"", "id = \"clinic_07\"", 1);
+    assert_ne!(own_id, text, "the built-in file names its id");
+    let renamed = parse_subject("clinic_07.toml", &own_id).expect("it loads");
+    assert_eq!(builtin_id_warning(&renamed), None);
+    for name in builtin_subject_names() {
+        let builtin = builtin_subject(name).expect("a built-in subject");
+        assert_eq!(builtin_id_warning(&builtin), None, "{name}");
+    }
+    assert!(
+        show(
+            &copy,
+            &builtin_condition("normal").unwrap(),
+            &ParameterOptions::default()
+        )
+        .contains(&warning)
+    );
+}
+
 #[test]
 fn measured_gait_accessors() {
     let s1 = builtin_subject("subject1").unwrap();

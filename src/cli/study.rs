@@ -118,6 +118,12 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
             }));
         }
         (subject, condition) => {
+            if let Some(file) = subject {
+                let subject = gaitmpc::subject::load_subject(file)?;
+                if let Some(warning) = gaitmpc::subject::builtin_id_warning(&subject) {
+                    eprintln!("warning: {warning}");
+                }
+            }
             let (subjects, conditions) =
                 study::stride_selection(subject.as_deref(), condition.as_deref());
             study::stride_cases(&base, &subjects, &conditions, &offsets)?

@@ -2,7 +2,7 @@
 //! passive and contact model, the clinical angle convention, and normative reference data.
 //!
 //! - Subject files (`subjects/subject1.toml`, `subject2.toml`, `subject4.toml`; builtins are
-//!   embedded): [`load_subject`], [`builtin_subject`], [`Subject`].
+//!   embedded): [`load_subject`], [`builtin_subject`], [`Subject`], [`builtin_id_warning`].
 //! - Model parameters exactly as the thesis's Appendix B script computes them
 //!   ([`ScriptParameters`]) and the named `sagittal7` parameters ([`model_parameters`],
 //!   [`ModelParameters`]).
@@ -162,6 +162,20 @@ pub fn load_subject(path_or_builtin: &str) -> Result<Subject, InputError> {
     }
     let text = read_file_or_name(path_or_builtin, "subject", &builtin_subject_names())?;
     anthropometry::parse_subject(path_or_builtin, &text)
+}
+
+/// The warning for a subject read from a file under a built-in subject's id (a copy of
+/// `subjects/subject2.toml` that kept `id = "subject2"`): its run folders, summaries and study
+/// rows are labelled exactly like the built-in's. `None` for a built-in or an id of its own.
+pub fn builtin_id_warning(subject: &Subject) -> Option<String> {
+    if subject.builtin.is_some() || !builtin_subject_names().contains(&subject.id.as_str()) {
+        return None;
+    }
+    Some(format!(
+        "{}: id = \"{}\" is the id of a built-in subject, so this file's runs and study rows \
+         are labelled like the built-in's; give the file an id of its own",
+        subject.file, subject.id
+    ))
 }
 
 /// A builtin condition by name (`normal`, `afo_right`; `afo-right` is accepted).

@@ -157,7 +157,11 @@ pub fn show(subject: &Subject, condition: &Condition, options: &ParameterOptions
             let _ = writeln!(out, "      ({note})");
         }
     }
-    for w in &subject.warnings {
+    for w in subject
+        .warnings
+        .iter()
+        .chain(&super::builtin_id_warning(subject))
+    {
         let _ = writeln!(out, "  warning: {w}");
     }
 
