@@ -87,6 +87,16 @@ pub struct Prepared {
 }
 
 impl Prepared {
+    /// The same run with the double support's upward-velocity target `upward_velocity_mps`
+    /// (m/s) in its targets and its resolved configuration: what [`prepare`] returns for these
+    /// inputs with `[targets] upward_velocity_mps` set to it (nothing else depends on it; the
+    /// initial state does not).
+    pub fn with_upward_velocity_target(mut self, upward_velocity_mps: f64) -> Self {
+        self.targets.upward_velocity_mps = upward_velocity_mps;
+        self.inputs.config.targets.upward_velocity_mps = Some(upward_velocity_mps);
+        self
+    }
+
     /// The controller of the cycle's period number `period` (`cycle::CYCLE`: 0 the first
     /// double support, 1 the first single support, …) from `state`, for these inputs.
     pub fn period_controller(

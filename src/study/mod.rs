@@ -253,8 +253,8 @@ pub fn stride_cases(
     conditions: &[&str],
     offsets_mps: &[f64],
 ) -> Result<Vec<Case>, InputError> {
-    // Each case's resolved target, once.
-    let mut resolved_cases = Vec::new();
+    // Each case prepared once, with its resolved target.
+    let mut prepared_cases = Vec::new();
     for &subject in subjects {
         for &condition in conditions {
             let prepared = load(subject, condition, base.clone())?;
@@ -268,26 +268,21 @@ pub fn stride_cases(
                     |builtin| builtin.replace('_', "-"),
                 ),
             );
-            resolved_cases.push((
-                subject,
-                condition,
-                names,
-                prepared.targets.upward_velocity_mps,
-            ));
+            prepared_cases.push((names, prepared));
         }
     }
     let mut out = Vec::new();
     for (input, offset) in offsets_mps.iter().enumerate() {
-        for (subject, condition, (id, condition_name), resolved) in &resolved_cases {
-            let mut config = base.clone();
-            config.targets.upward_velocity_mps = Some(resolved + offset);
-            let label = config.configuration.clone();
-            let prepared = load(subject, condition, config)?;
+        for ((id, condition_name), prepared) in &prepared_cases {
+            let resolved = prepared.targets.upward_velocity_mps;
+            let prepared = prepared
+                .clone()
+                .with_upward_velocity_target(resolved + offset);
             let initial = prepared.initial.clone();
             let record_interval_s = prepared.inputs.record_interval_s;
             out.push(Case {
                 name: format!("{id}_{condition_name}_input{input}"),
-                config: label,
+                config: base.configuration.clone(),
                 parameters: vec![
                     ("subject".into(), id.clone()),
                     ("condition".into(), condition_name.clone()),
@@ -1575,6 +1570,29 @@ fn stride_spread_text(outcomes: &[CaseOutcome]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A strides case is prepared once and given its offset target afterwards: the same
+    /// plant, targets, initial state and resolved configuration as preparing it with the
+    /// offset target in its configuration.
+    #[test]
+    fn an_offset_target_prepares_like_a_configured_one() {
+        let base = MpcConfig::default_preset();
+        let cases = stride_cases(&base, &["subject2"], &["afo-right"], &[3e-6]).unwrap();
+        let [case] = &cases[..] else {
+            panic!("one case")
+        };
+        let target = case.prepared.targets.upward_velocity_mps;
+        let mut config = base.clone();
+        config.targets.upward_velocity_mps = Some(target);
+        let configured = load("subject2", "afo-right", config).unwrap();
+        assert_eq!(format!("{:?}", case.prepared), format!("{configured:?}"));
+        assert_eq!(
+            format!("{:?}", case.initial),
+            format!("{:?}", configured.initial)
+        );
+        let resolved = load("subject2", "afo-right", base).unwrap();
+        assert_eq!(target, resolved.targets.upward_velocity_mps + 3e-6);
+    }
 
     /// The first period's angles come from its own samples only: a later period's samples
     /// (here a knee at 90 deg) never appear, and the 101 times span the period, not the run.
