@@ -510,6 +510,57 @@ fn assert_rejected_writing_nothing(args: &[&str], needles: &[&str], out_dir: &Pa
     );
 }
 
+/// A run's resolved `config.toml` given to a study: its `[targets]` are that run's (here
+/// Subject 2's), so the study warns, drops them and resolves each case's own (Subject 4's
+/// 0.7345 m step), keeping the file's other settings.
+#[test]
+fn a_study_ignores_a_runs_resolved_targets() {
+    let tmp = scratch("study_resolved");
+    let config = tmp.join("config.toml");
+    let header = gaitmpc::mpc::ResolvedRun {
+        subject: "subject2".into(),
+        condition: "normal".into(),
+        strides: 1,
+    }
+    .header_line(env!("CARGO_PKG_VERSION"));
+    std::fs::write(
+        &config,
+        format!("{header}\n[targets]\nstep_length_m = 0.71\nspeed_mps = 1.25\n"),
+    )
+    .unwrap();
+    let out_dir = tmp.join("study");
+    let (c, o) = (config.to_string_lossy(), out_dir.to_string_lossy());
+    let out = gait(&[
+        "study",
+        "strides",
+        "--subject",
+        "subject4",
+        "--condition",
+        "normal",
+        "--offsets",
+        "0",
+        "--jobs",
+        "1",
+        "-q",
+        "--config",
+        &c,
+        "--out",
+        &o,
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("ignores that run's [targets]"), "{stderr}");
+    let csv = std::fs::read_to_string(out_dir.join("study.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let column = header
+        .iter()
+        .position(|h| *h == "target_step_length_m")
+        .unwrap();
+    assert_eq!(row[column], "0.7345", "{csv}");
+}
+
 /// `gait study --offsets`: only the strides study takes them, each within ±1e-3 m/s; a bad
 /// list exits 2 naming the option, before any case runs, and writes nothing. So do
 /// `--subject` and `--condition` for another study, or naming an unknown subject or

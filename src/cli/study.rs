@@ -68,7 +68,22 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
         StudyArg::Laguerre => StudyKind::Laguerre,
         StudyArg::Strides => StudyKind::Strides,
     };
-    let (base, _) = super::load_config(args.config.as_deref())?;
+    let (mut base, resolved_run) = super::load_config(args.config.as_deref())?;
+    if let (Some(path), Some(run)) = (&args.config, &resolved_run) {
+        // A run's `config.toml` holds that run's resolved targets; a study resolves each of
+        // its cases' own (several subjects, conditions and inputs), so they are dropped.
+        if base.targets != Default::default() {
+            eprintln!(
+                "warning: {} is the resolved configuration of a run of subject {}, condition {}; \
+                 the study ignores that run's [targets] and resolves each case's own (the \
+                 file's other settings apply)",
+                path.display(),
+                run.subject,
+                run.condition
+            );
+            base.targets = Default::default();
+        }
+    }
     let jobs = args.jobs.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get().min(256))
