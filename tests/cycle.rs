@@ -668,8 +668,48 @@ fn the_speed_scale_applies_to_the_normal_record_only() {
     let step = run::step_length_from_speed(1.25) * 0.9_f64.sqrt();
     assert!((p.targets.step_length_m - step).abs() < 1e-12);
 
-    let slow = subject_text.replacen("speed_mps = 1.25", "speed_mps = 0.32", 1);
+    let slow = subject_text.replacen("speed_mps = 1.25", "speed_mps = 0.21", 1);
     let error = prepare(&slow).unwrap_err();
     assert_eq!(error.field.as_deref(), Some("target_speed_scale"));
-    assert!(error.to_string().contains("0.288 m/s"), "{error}");
+    assert!(error.to_string().contains("0.189 m/s"), "{error}");
+}
+
+/// Targets from a subject's measured gait must be a pair a configuration's `[targets]`
+/// accepts, since the run's `config.toml` states them and repeats the run: a record whose
+/// speed and stride give a running cadence is refused naming its speed, one whose stride
+/// alone gives a walk-ratio speed beyond the range naming its stride; a slow walker's record
+/// (0.25 m/s, within the target range) is accepted.
+#[test]
+fn measured_targets_are_checked_like_configured_ones() {
+    let subject_text = gaitmpc::subject::builtin_subject_text("subject2").unwrap();
+    let prepare = |text: &str| {
+        let subject = gaitmpc::subject::parse_subject("s.toml", text).expect("subject parses");
+        let condition = gaitmpc::subject::builtin_condition("normal").unwrap();
+        run::prepare(Inputs::new(
+            subject,
+            condition,
+            MpcConfig::default_preset(),
+            1,
+        ))
+    };
+    let running = subject_text.replacen("speed_mps = 1.25", "speed_mps = 2.9", 1);
+    let error = prepare(&running).unwrap_err();
+    assert_eq!(error.field.as_deref(), Some("gait.normal.speed_mps"));
+    assert!(error.to_string().contains("cadence of 245"), "{error}");
+
+    let long_stride_only = subject_text.replacen("speed_mps = 1.25", "", 1).replace(
+        "stride_length_m = { mean = 1.42, sd = 0.03, n = 6 }",
+        "stride_length_m = 2.9",
+    );
+    let error = prepare(&long_stride_only).unwrap_err();
+    assert_eq!(error.field.as_deref(), Some("gait.normal.stride_length_m"));
+
+    let slow = subject_text
+        .replacen("speed_mps = 1.25", "speed_mps = 0.25", 1)
+        .replace(
+            "stride_length_m = { mean = 1.42, sd = 0.03, n = 6 }",
+            "stride_length_m = 0.5",
+        );
+    let p = prepare(&slow).expect("a slow walker's record gives targets");
+    assert_eq!((p.targets.speed_mps, p.targets.step_length_m), (0.25, 0.25));
 }

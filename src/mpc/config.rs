@@ -1172,11 +1172,45 @@ pub fn speed_from_step_length(step_length_m: f64) -> f64 {
 /// The step lengths (m) a `[targets]` step length may have, given or by the walk ratio.
 pub const TARGET_STEP_RANGE_M: (f64, f64) = (0.2, 1.5);
 
-/// The speeds (m/s) a `[targets]` speed may have, given or by the walk ratio.
-pub const TARGET_SPEED_RANGE_MPS: (f64, f64) = (0.3, 3.0);
+/// The speeds (m/s) a `[targets]` speed may have, given or by the walk ratio (down to slow
+/// pathological walking: 0.2 m/s and below is common after stroke; the subject files' own
+/// range starts at 0.1).
+pub const TARGET_SPEED_RANGE_MPS: (f64, f64) = (0.2, 3.0);
 
 /// The cadences (steps/min) a `[targets]` step length and speed given together may imply.
 pub const CADENCE_RANGE_STEPS_PER_MIN: (f64, f64) = (40.0, 180.0);
+
+/// Why a resolved target pair (step length m, speed m/s) could not be the `[targets]` of a
+/// configuration, as (`step_length_m` or `speed_mps`, what is wrong): a value outside
+/// [`TARGET_STEP_RANGE_M`] or [`TARGET_SPEED_RANGE_MPS`], or a cadence 60·v/L outside
+/// [`CADENCE_RANGE_STEPS_PER_MIN`]. `None` for a pair a run's `config.toml` can state; every
+/// pair a run walks to must be one, or the command that repeats the run would be refused.
+pub fn target_pair_problem(step_length_m: f64, speed_mps: f64) -> Option<(&'static str, String)> {
+    let (step_lo, step_hi) = TARGET_STEP_RANGE_M;
+    let (speed_lo, speed_hi) = TARGET_SPEED_RANGE_MPS;
+    let (cadence_lo, cadence_hi) = CADENCE_RANGE_STEPS_PER_MIN;
+    let cadence = 60.0 * speed_mps / step_length_m;
+    if !(step_lo..=step_hi).contains(&step_length_m) {
+        Some((
+            "step_length_m",
+            format!("a target step length of {step_length_m:.3} m; allowed {step_lo}–{step_hi} m"),
+        ))
+    } else if !(speed_lo..=speed_hi).contains(&speed_mps) {
+        Some((
+            "speed_mps",
+            format!("a target speed of {speed_mps:.3} m/s; allowed {speed_lo}–{speed_hi} m/s"),
+        ))
+    } else if !(cadence_lo..=cadence_hi).contains(&cadence) {
+        Some((
+            "speed_mps",
+            format!(
+                "{speed_mps:.3} m/s with a {step_length_m:.3} m step: a cadence of {cadence:.0} steps/min; allowed {cadence_lo}–{cadence_hi} steps/min"
+            ),
+        ))
+    } else {
+        None
+    }
+}
 
 /// Merges `top` into `base` recursively (tables merge, other values replace).
 fn merge(base: &mut toml::Table, top: toml::Table) {

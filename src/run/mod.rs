@@ -173,29 +173,53 @@ pub fn scaled_at_own_walk_ratio(step: f64, speed: f64, scale: f64) -> (f64, f64)
     (step * scale.sqrt(), speed * scale)
 }
 
-/// Scaled targets within the ranges the configuration's `[targets]` may take (so that the
-/// run's resolved `config.toml` replays), else an error naming the condition's
-/// `target_speed_scale`.
-fn check_scaled_targets(
+/// The resolved targets (`step`, m; `speed`, m/s) must be a pair a configuration's `[targets]`
+/// accepts ([`target_pair_problem`](crate::mpc::config::target_pair_problem)), or the
+/// command in the run's `config.toml` could not repeat the run. Targets from the subject's
+/// measured gait are refused naming that record's field, scaled ones the condition's
+/// `target_speed_scale`; the configuration's own were checked when it was read.
+fn check_resolved_targets(
+    subject: &crate::subject::Subject,
     condition: &crate::subject::Condition,
-    scale: f64,
+    measured: &str,
+    scale: Option<f64>,
     step: f64,
     speed: f64,
 ) -> Result<(), InputError> {
-    use crate::mpc::config::{TARGET_SPEED_RANGE_MPS, TARGET_STEP_RANGE_M};
-    let (speed_lo, speed_hi) = TARGET_SPEED_RANGE_MPS;
-    let (step_lo, step_hi) = TARGET_STEP_RANGE_M;
-    if (speed_lo..=speed_hi).contains(&speed) && (step_lo..=step_hi).contains(&step) {
+    let Some((field, problem)) = crate::mpc::config::target_pair_problem(step, speed) else {
         return Ok(());
-    }
-    Err(condition
-        .ctx
-        .error(InputErrorKind::Inconsistent, "target_speed_scale")
-        .value(scale.to_string())
-        .detail(format!(
-            "it makes the targets {speed:.3} m/s and {step:.3} m from this subject's normal gait; \
-             allowed {speed_lo}–{speed_hi} m/s and {step_lo}–{step_hi} m"
-        )))
+    };
+    Err(match scale {
+        Some(scale) => condition
+            .ctx
+            .error(InputErrorKind::Inconsistent, "target_speed_scale")
+            .value(scale.to_string())
+            .detail(format!(
+                "applied to this subject's normal gait ({}) it gives {problem}",
+                subject.file
+            )),
+        None => {
+            // The record's field that gave the value: a step from its step or stride length
+            // (else from the speed by the walk ratio), a speed from its speed (else from the
+            // step).
+            let step_field = subject.step_length_field(measured);
+            let speed_field = subject
+                .walking_speed_mps(measured)
+                .map(|_| "speed_mps")
+                .or(step_field);
+            let named = match field {
+                "step_length_m" => step_field.or(speed_field),
+                _ => speed_field,
+            };
+            let field = format!("gait.{measured}.{}", named.unwrap_or(field));
+            subject
+                .ctx
+                .error(InputErrorKind::Inconsistent, &field)
+                .detail(format!(
+                    "as this run's targets it gives {problem}; a configuration's [targets] can give other targets"
+                ))
+        }
+    })
 }
 
 // The walk-ratio relation lives with the `[targets]` it completes (and validates).
@@ -273,7 +297,6 @@ pub fn prepare(mut inputs: Inputs) -> Result<Prepared, InputError> {
     let (step_length_m, speed_mps, step_source, target_origin) = match scale {
         Some(scale) => {
             let (step, speed) = scaled_at_own_walk_ratio(step_length_m, speed_mps, scale);
-            check_scaled_targets(condition, scale, step, speed)?;
             (
                 step,
                 speed,
@@ -283,6 +306,16 @@ pub fn prepare(mut inputs: Inputs) -> Result<Prepared, InputError> {
         }
         None => (step_length_m, speed_mps, step_source, target_origin),
     };
+    if target_origin != TargetOrigin::Configuration {
+        check_resolved_targets(
+            subject,
+            condition,
+            &measured,
+            scale,
+            step_length_m,
+            speed_mps,
+        )?;
+    }
     let clinical = resolved.clinical;
     let bands = normative::angle_bands(AngleSource::Winter);
     let mut targets = GaitTargets::new(&plant, bands, &clinical, step_length_m, speed_mps);

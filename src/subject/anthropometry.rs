@@ -981,6 +981,17 @@ impl Subject {
         mean(&g.step_length_m).or_else(|| mean(&g.stride_length_m).map(|s| s / 2.0))
     }
 
+    /// The field of the `[gait.CONDITION]` record [`step_length_m`](Self::step_length_m)
+    /// comes from (`step_length_m` or `stride_length_m`), if either has a value.
+    pub fn step_length_field(&self, condition: &str) -> Option<&'static str> {
+        let g = self.measured_gait(condition)?;
+        if mean(&g.step_length_m).is_some() {
+            Some("step_length_m")
+        } else {
+            mean(&g.stride_length_m).map(|_| "stride_length_m")
+        }
+    }
+
     /// Cycle time (s): the report's actual cycle time, else its computed one, else stride length
     /// over speed (Subject 4: 2 · 0.7345 / 1.3854 = 1.060 s).
     pub fn cycle_time_s(&self, condition: &str) -> Option<f64> {
