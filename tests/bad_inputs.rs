@@ -857,7 +857,6 @@ fn simulate_rejects_a_subject_without_gait_targets_before_simulating() {
     std::fs::write(&file, &text[..cut]).unwrap();
     gaitmpc::subject::load_subject(&file.to_string_lossy()).expect("a valid subject file");
     let out_dir = tmp.join("run");
-    let started = std::time::Instant::now();
     let out = gait(&[
         "simulate",
         "--subject",
@@ -874,7 +873,8 @@ fn simulate_rejects_a_subject_without_gait_targets_before_simulating() {
     assert!(problems.is_empty(), "{}", problems.join("\n"));
     assert!(!out_dir.exists());
     assert_eq!(entries(&tmp), ["subject_without_gait.toml"]);
-    assert!(started.elapsed().as_secs_f64() < 5.0, "it simulated first?");
+    // A run, even a failed one, prints its outcome on stdout.
+    assert!(out.stdout.is_empty(), "it simulated first?");
     std::fs::remove_dir_all(&tmp).unwrap();
 }
 
@@ -886,7 +886,6 @@ fn simulate_rejects_an_out_folder_under_a_file_before_simulating() {
     let blocker = tmp.join("a_file");
     std::fs::write(&blocker, "x\n").unwrap();
     let out_dir = blocker.join("run");
-    let started = std::time::Instant::now();
     let out = gait(&[
         "simulate",
         "--out",
@@ -894,14 +893,11 @@ fn simulate_rejects_an_out_folder_under_a_file_before_simulating() {
         "--no-plots",
         "-q",
     ]);
-    let elapsed = started.elapsed().as_secs_f64();
     let problems = rejected_problems(&out, &[blocker.to_string_lossy().into_owned()]);
     assert!(problems.is_empty(), "{}", problems.join("\n"));
     assert_eq!(entries(&tmp), ["a_file"], "something was written");
-    assert!(
-        elapsed < 5.0,
-        "rejected only after {elapsed:.1} s (it simulated first)"
-    );
+    // A run, even a failed one, prints its outcome on stdout.
+    assert!(out.stdout.is_empty(), "it simulated first");
     std::fs::remove_dir_all(&tmp).unwrap();
 }
 

@@ -633,6 +633,31 @@ fn a_transtibial_prosthesis_walks_on_a_passive_ankle() {
     assert!((configured.targets.speed_mps - 1.0).abs() < 1e-12);
 }
 
+/// Subject 2's file with only a speed and a stride in its normal record: a test that changes
+/// them would otherwise have to change its timings too, or the subject reader refuses the
+/// record as inconsistent.
+fn subject2_without_normal_timings() -> String {
+    let mut in_normal = false;
+    gaitmpc::subject::builtin_subject_text("subject2")
+        .unwrap()
+        .lines()
+        .filter(|line| {
+            if line.starts_with('[') {
+                in_normal = *line == "[gait.normal]";
+            }
+            let timing = [
+                "cycle_time",
+                "strides_per_min",
+                "speed_statures",
+                "stance",
+                "swing",
+            ];
+            !(in_normal && timing.iter().any(|t| line.starts_with(t)))
+        })
+        .map(|line| format!("{line}\n"))
+        .collect()
+}
+
 /// `target_speed_scale` applies only to targets from the subject's normal record: a subject
 /// with a measured record of the condition walks to that record unscaled; a normal record
 /// with only a speed completes its step by the population walk ratio before scaling; scaled
@@ -668,7 +693,8 @@ fn the_speed_scale_applies_to_the_normal_record_only() {
     let step = run::step_length_from_speed(1.25) * 0.9_f64.sqrt();
     assert!((p.targets.step_length_m - step).abs() < 1e-12);
 
-    let slow = subject_text.replacen("speed_mps = 1.25", "speed_mps = 0.21", 1);
+    let slow =
+        subject2_without_normal_timings().replacen("speed_mps = 1.25", "speed_mps = 0.21", 1);
     let error = prepare(&slow).unwrap_err();
     assert_eq!(error.field.as_deref(), Some("target_speed_scale"));
     assert!(error.to_string().contains("0.189 m/s"), "{error}");
@@ -681,7 +707,7 @@ fn the_speed_scale_applies_to_the_normal_record_only() {
 /// (0.25 m/s, within the target range) is accepted.
 #[test]
 fn measured_targets_are_checked_like_configured_ones() {
-    let subject_text = gaitmpc::subject::builtin_subject_text("subject2").unwrap();
+    let subject_text = subject2_without_normal_timings();
     let prepare = |text: &str| {
         let subject = gaitmpc::subject::parse_subject("s.toml", text).expect("subject parses");
         let condition = gaitmpc::subject::builtin_condition("normal").unwrap();

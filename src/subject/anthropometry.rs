@@ -744,6 +744,7 @@ fn validate(s: &Subject) -> Result<Vec<String>, InputError> {
                 .allowed("a condition name of lower-case letters, digits and '_'"));
         }
         validate_gait(ctx, &format!("gait.{cond}"), g)?;
+        validate_gait_consistency(ctx, &format!("gait.{cond}"), g, s.anthropometry.height_m)?;
     }
     if !s.gait.contains_key("normal") {
         // Every condition falls back on the normal gait for its targets and comparisons; a
@@ -941,6 +942,106 @@ fn validate_gait_phases(ctx: &SourceContext, p: &str, g: &MeasuredGait) -> Resul
             .value(double)
             .detail(format!(
                 "must be shorter than the cycle time {cycle} s (a part of the cycle)"
+            )));
+    }
+    Ok(())
+}
+
+/// How far (relative) two measures of one quantity in a gait record may differ: the report's
+/// means come from different strides and sides (the thesis's records agree within 1–3 %:
+/// Subject 2's cycle 1.14 s against stride / speed 1.136 s and 60 / strides per minute
+/// 1.13–1.15 s), so 15 % catches a mistyped value (0.3 for 1.3 s), not a measurement's spread.
+pub const GAIT_CONSISTENCY_TOLERANCE: f64 = 0.15;
+
+/// The record's timing and speed agree with each other within
+/// [`GAIT_CONSISTENCY_TOLERANCE`]. Each of `cycle_time_s`, `cycle_time_computed_s`, each
+/// side's `cycle_time_per_side_s`, 60 / each side's `strides_per_min` and stride length /
+/// `speed_mps` (stride L m, speed v m/s: L / v s) gives a cycle time; with two or more, the one
+/// farthest from their median (the mistyped one, when one is) must be within the tolerance of
+/// it, and the error names it. `speed_statures_per_s` · height must agree with `speed_mps`.
+fn validate_gait_consistency(
+    ctx: &SourceContext,
+    p: &str,
+    g: &MeasuredGait,
+    height_m: f64,
+) -> Result<(), InputError> {
+    let tolerance_pct = 100.0 * GAIT_CONSISTENCY_TOLERANCE;
+    // (field, its value, its unit, the cycle time it implies in s)
+    let mut cycles: Vec<(String, f64, &str, f64)> = Vec::new();
+    let mut add = |name: &str, value: Option<f64>, unit: &'static str, cycle: fn(f64) -> f64| {
+        if let Some(v) = value {
+            cycles.push((mean_field(ctx, &format!("{p}.{name}")), v, unit, cycle(v)));
+        }
+    };
+    add("cycle_time_s", mean(&g.cycle_time_s), "s", |t| t);
+    add(
+        "cycle_time_computed_s",
+        mean(&g.cycle_time_computed_s),
+        "s",
+        |t| t,
+    );
+    for side in Side::BOTH {
+        let suffix = side.name();
+        let per_side = side_mean(&g.cycle_time_per_side_s, side);
+        add(
+            &format!("cycle_time_per_side_s.{suffix}"),
+            per_side,
+            "s",
+            |t| t,
+        );
+        let rate = side_mean(&g.strides_per_min, side);
+        add(&format!("strides_per_min.{suffix}"), rate, "1/min", |r| {
+            60.0 / r
+        });
+    }
+    let stride = mean(&g.stride_length_m).or_else(|| mean(&g.step_length_m).map(|s| 2.0 * s));
+    if let (Some(stride), Some(speed)) = (stride, mean(&g.speed_mps)) {
+        let field = mean_field(ctx, &format!("{p}.speed_mps"));
+        cycles.push((field, speed, "m/s", stride / speed));
+    }
+    if cycles.len() >= 2 {
+        let mut implied: Vec<f64> = cycles.iter().map(|c| c.3).collect();
+        implied.sort_by(f64::total_cmp);
+        let n = implied.len();
+        let median = 0.5 * (implied[(n - 1) / 2] + implied[n / 2]);
+        let deviation = |c: &(String, f64, &str, f64)| (c.3 / median - 1.0).abs();
+        let worst = cycles
+            .iter()
+            .max_by(|a, b| deviation(a).total_cmp(&deviation(b)))
+            .expect("two or more");
+        if deviation(worst) > GAIT_CONSISTENCY_TOLERANCE {
+            let (field, value, unit, cycle) = worst;
+            let how = if *unit == "s" {
+                String::new()
+            } else if *unit == "m/s" {
+                format!(" (with the stride {} m)", stride.unwrap_or_default())
+            } else {
+                " (60 / strides per minute)".to_string()
+            };
+            return Err(ctx
+                .error(InputErrorKind::Inconsistent, field)
+                .value(format!("{value} {unit}"))
+                .detail(format!(
+                    "it gives a cycle time of {cycle:.3} s{how}, {:.0} % from the record's other \
+                     timings (their median {median:.3} s); they may differ by at most \
+                     {tolerance_pct:.0} %",
+                    100.0 * deviation(worst)
+                )));
+        }
+    }
+    if let (Some(statures), Some(speed)) = (mean(&g.speed_statures_per_s), mean(&g.speed_mps))
+        && (statures * height_m / speed - 1.0).abs() > GAIT_CONSISTENCY_TOLERANCE
+    {
+        return Err(ctx
+            .error(
+                InputErrorKind::Inconsistent,
+                &mean_field(ctx, &format!("{p}.speed_statures_per_s")),
+            )
+            .value(format!("{statures} 1/s"))
+            .detail(format!(
+                "times the height {height_m} m it is {:.3} m/s, while {p}.speed_mps is {speed} \
+                 m/s; they may differ by at most {tolerance_pct:.0} %",
+                statures * height_m
             )));
     }
     Ok(())
