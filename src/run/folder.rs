@@ -646,9 +646,13 @@ fn ends_in_dots(dir: &Path) -> bool {
 }
 
 /// Writes the folder `dir` whole: `fill` writes into a hidden sibling
-/// (`.NAME.partial-PID`, `fallback_name` when `dir` has no name), which then replaces `dir`.
-/// On an error the sibling is removed and `dir` is left as it was; `io_error` names the path
-/// of a failed file-system operation.
+/// (`.NAME.partial-PID`, `fallback_name` when `dir` has no name), which then replaces `dir`:
+/// an existing `dir` is first renamed aside (`.NAME.previous-PID`), the sibling renamed into
+/// its place, and only then the old folder deleted. On an error before the swap the sibling
+/// is removed and `dir` is left as it was; if the second rename fails, the old folder is
+/// renamed back. (Only deleting the set-aside folder can fail after the swap; it is then
+/// left beside `dir`, not half of `dir`.) `io_error` names the path of a failed file-system
+/// operation.
 pub fn write_whole<T, E>(
     dir: &Path,
     fallback_name: &str,
@@ -667,9 +671,12 @@ pub fn write_whole<T, E>(
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| fallback_name.into());
-    let staging = parent.join(format!(".{name}.partial-{}", std::process::id()));
-    if staging.exists() {
-        std::fs::remove_dir_all(&staging).map_err(|e| io_error(&staging, e))?;
+    let sibling = |role: &str| parent.join(format!(".{name}.{role}-{}", std::process::id()));
+    let (staging, previous) = (sibling("partial"), sibling("previous"));
+    for leftover in [&staging, &previous] {
+        if leftover.exists() {
+            std::fs::remove_dir_all(leftover).map_err(|e| io_error(leftover, e))?;
+        }
     }
     let written = match fill(&staging) {
         Ok(written) => written,
@@ -678,16 +685,21 @@ pub fn write_whole<T, E>(
             return Err(e);
         }
     };
-    // On a failure here the staged copy goes too: nothing half-written is left beside `dir`.
-    let replaced = if dir.exists() {
-        std::fs::remove_dir_all(dir)
-    } else {
-        Ok(())
-    }
-    .and_then(|()| std::fs::rename(&staging, dir));
-    if let Err(e) = replaced {
+    // Renames only until the new folder is in place: a failure leaves `dir` as it was.
+    let had_previous = dir.exists();
+    if had_previous && let Err(e) = std::fs::rename(dir, &previous) {
         let _ = std::fs::remove_dir_all(&staging);
         return Err(io_error(dir, e));
+    }
+    if let Err(e) = std::fs::rename(&staging, dir) {
+        if had_previous {
+            let _ = std::fs::rename(&previous, dir);
+        }
+        let _ = std::fs::remove_dir_all(&staging);
+        return Err(io_error(dir, e));
+    }
+    if had_previous {
+        std::fs::remove_dir_all(&previous).map_err(|e| io_error(&previous, e))?;
     }
     Ok(written)
 }
@@ -715,7 +727,43 @@ fn fill(dir: &Path, prepared: &Prepared, outcome: &Outcome) -> Result<(), RunFol
 
 #[cfg(test)]
 mod tests {
-    use super::{file_word, shell_word};
+    use super::{file_word, shell_word, write_whole};
+
+    /// `write_whole` replaces a folder by renames, leaving no sibling behind; a failing `fill`
+    /// leaves the old folder as it was.
+    #[test]
+    fn a_folder_is_replaced_whole_or_not_at_all() {
+        let root = std::env::temp_dir().join(format!("gait-write-whole-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let dir = root.join("run");
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("old.txt"), "old").unwrap();
+        let io = |_: &std::path::Path, e: std::io::Error| e.to_string();
+        let entries = |d: &std::path::Path| {
+            let mut names: Vec<String> = std::fs::read_dir(d)
+                .unwrap()
+                .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect();
+            names.sort();
+            names
+        };
+        let failed = write_whole(&dir, "run", io, |staging| {
+            std::fs::create_dir_all(staging).unwrap();
+            std::fs::write(staging.join("new.txt"), "new").unwrap();
+            Err::<(), _>("fill failed".to_string())
+        });
+        assert_eq!(failed, Err("fill failed".to_string()));
+        assert_eq!(entries(&root), ["run"]);
+        assert_eq!(entries(&dir), ["old.txt"]);
+        let replaced = write_whole(&dir, "run", io, |staging| {
+            std::fs::create_dir_all(staging).map_err(|e| e.to_string())?;
+            std::fs::write(staging.join("new.txt"), "new").map_err(|e| e.to_string())
+        });
+        assert_eq!(replaced, Ok(()));
+        assert_eq!(entries(&root), ["run"]);
+        assert_eq!(entries(&dir), ["new.txt"]);
+        std::fs::remove_dir_all(&root).unwrap();
+    }
 
     /// A path with spaces or quotes stays one shell word in the replay command; a file is
     /// named by its absolute path, and one with a line break by the placeholder.
