@@ -440,6 +440,31 @@ fn folder_without_summary_is_not_a_run_folder() {
     assert!(message.contains("not a run folder"), "{message}");
     let error = gaitmpc::report::build(&dir.join("does-not-exist")).unwrap_err();
     assert!(error.to_string().contains("summary.json"));
+    assert!(!error.writing, "a missing input, not a failed write");
+}
+
+/// A report file that cannot be written (here `plots` is a file, not a folder) is a failed
+/// write, not a bad input: `gait report` exits 1 for it, 2 for a folder's bad file.
+#[test]
+fn a_report_that_cannot_be_written_is_not_a_bad_input() {
+    let params = reference_model().params;
+    let dir = out_dir("unwritable");
+    write_folder(&dir, &params);
+    let _ = std::fs::remove_dir_all(dir.join("plots"));
+    std::fs::write(dir.join("plots"), "a file\n").unwrap();
+    let error = gaitmpc::report::build(&dir).unwrap_err();
+    assert!(error.writing, "{error}");
+    let status = |dir: &Path| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_gait"))
+            .arg("report")
+            .arg(dir)
+            .output()
+            .expect("gait runs")
+            .status
+            .code()
+    };
+    assert_eq!(status(&dir), Some(1));
+    assert_eq!(status(&dir.join("does-not-exist")), Some(2));
 }
 
 #[test]
@@ -474,6 +499,15 @@ fn missing_and_malformed_files_are_named() {
     std::fs::write(dir.join("summary.json"), "{\"status\": \"ok\",").unwrap();
     let error = gaitmpc::report::build(&dir).unwrap_err();
     assert!(error.path.ends_with("summary.json"), "{error}");
+
+    // A status no run writes.
+    write_folder(&dir, &params);
+    let mut summary = summary_ok();
+    summary["status"] = "great".into();
+    std::fs::write(dir.join("summary.json"), summary.to_string()).unwrap();
+    let error = gaitmpc::report::build(&dir).unwrap_err();
+    assert!(error.path.ends_with("summary.json"), "{error}");
+    assert!(error.message.contains("great"), "{error}");
 
     write_folder(&dir, &params);
     std::fs::remove_file(dir.join("parameters.json")).unwrap();

@@ -18,7 +18,8 @@ use crate::subject::Side;
 /// `summary.json` (the fields the report shows; see `src/run/folder.rs`).
 #[derive(Debug, Clone, Deserialize)]
 pub(crate) struct Summary {
-    pub status: String,
+    /// `ok`, `fell`, `solver_failed` or `incomplete` (any other value is a malformed file).
+    pub status: crate::run::RunStatus,
     #[serde(default)]
     pub failure: Option<String>,
     pub subject: String,
@@ -211,6 +212,7 @@ fn error(path: &Path, message: impl Into<String>) -> ReportError {
     ReportError {
         path: path.to_path_buf(),
         message: message.into(),
+        writing: false,
     }
 }
 

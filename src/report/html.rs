@@ -10,6 +10,7 @@ use base64::Engine as _;
 use super::files::{Event, Stride, Summary};
 use crate::evaluation::CycleTiming;
 use crate::evaluation::EventKind;
+use crate::run::RunStatus;
 
 /// A plot to embed.
 pub(crate) struct Figure {
@@ -100,7 +101,7 @@ pub(crate) fn page(p: &Page<'_>) -> String {
                 .map(|f| f.png.len() * 4 / 3 + 512)
                 .sum::<usize>(),
     );
-    let title = format!("{} · {} · {}", s.subject, s.condition, s.status);
+    let title = format!("{} · {} · {}", s.subject, s.condition, s.status.name());
     let _ = write!(
         out,
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
@@ -108,14 +109,18 @@ pub(crate) fn page(p: &Page<'_>) -> String {
          <title>gaitmpc report: {}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n",
         escape(&title)
     );
-    let status_class = if s.status == "ok" { "ok" } else { "failed" };
+    let status_class = if s.status == RunStatus::Ok {
+        "ok"
+    } else {
+        "failed"
+    };
     let _ = writeln!(
         out,
         "<h1>{} — {}</h1>\n<p><span class=\"status {status_class}\">{}</span> \
          configuration <b>{}</b>, strides completed {} of {}{}</p>",
         escape(&s.subject),
         escape(&s.condition),
-        escape(&s.status),
+        escape(s.status.name()),
         escape(s.configuration.as_deref().unwrap_or("—")),
         count(s.strides_completed),
         count(s.strides_requested),
@@ -129,11 +134,11 @@ pub(crate) fn page(p: &Page<'_>) -> String {
             "<p class=\"failure\"><b>Failure:</b> {}</p>",
             escape(failure)
         );
-    } else if s.status != "ok" {
+    } else if s.status != RunStatus::Ok {
         let _ = writeln!(
             out,
             "<p class=\"failure\"><b>The run did not complete</b> (status {}).</p>",
-            escape(&s.status)
+            escape(s.status.name())
         );
     }
     run_table(&mut out, p);

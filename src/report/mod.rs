@@ -47,13 +47,26 @@ pub struct ReportError {
     pub path: PathBuf,
     /// What went wrong.
     pub message: String,
+    /// Whether writing the report failed (a plot, `motion.mot`, `report.html`), not reading
+    /// the run folder's own files (a bad input).
+    pub writing: bool,
 }
 
 impl ReportError {
+    /// A run folder's file that is missing or malformed.
     fn new(path: &Path, message: impl Into<String>) -> Self {
         ReportError {
             path: path.to_path_buf(),
             message: message.into(),
+            writing: false,
+        }
+    }
+
+    /// A file of the report that could not be written.
+    fn writing(path: &Path, message: impl Into<String>) -> Self {
+        ReportError {
+            writing: true,
+            ..ReportError::new(path, message)
         }
     }
 }
@@ -64,10 +77,7 @@ fn plot_error(stem: &Path, e: PlotError) -> ReportError {
         PlotError::Draw { path, .. } | PlotError::Io { path, .. } => path.clone(),
         _ => stem.to_path_buf(),
     };
-    ReportError {
-        path,
-        message: e.to_string(),
-    }
+    ReportError::writing(&path, e.to_string())
 }
 
 /// Writes `bytes` to `path` atomically: into a hidden temporary sibling, then renamed over
@@ -81,7 +91,7 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
     let result = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
     result.map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
-        ReportError::new(path, format!("cannot be written: {e}"))
+        ReportError::writing(path, format!("cannot be written: {e}"))
     })
 }
 
@@ -121,7 +131,12 @@ fn remove_stale(stem: &Path) -> Result<(), ReportError> {
         match std::fs::remove_file(&path) {
             Ok(()) => {}
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-            Err(e) => return Err(ReportError::new(&path, format!("cannot be removed: {e}"))),
+            Err(e) => {
+                return Err(ReportError::writing(
+                    &path,
+                    format!("cannot be removed: {e}"),
+                ));
+            }
         }
     }
     Ok(())
@@ -139,9 +154,9 @@ impl Drawn<'_> {
     fn add(&mut self, files: Vec<PathBuf>, title: &str, caption: &str) -> Result<(), ReportError> {
         let png = files
             .first()
-            .ok_or_else(|| ReportError::new(self.dir, "a plot wrote no file"))?;
+            .ok_or_else(|| ReportError::writing(self.dir, "a plot wrote no file"))?;
         let bytes = std::fs::read(png)
-            .map_err(|e| ReportError::new(png, format!("cannot be read back: {e}")))?;
+            .map_err(|e| ReportError::writing(png, format!("cannot be read back: {e}")))?;
         let relative = |p: &PathBuf| {
             p.strip_prefix(self.dir)
                 .unwrap_or(p)

@@ -342,7 +342,7 @@ pub fn prepare(mut inputs: Inputs) -> Result<Prepared, InputError> {
 }
 
 /// How a simulation ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RunStatus {
     /// Every period ended by its event.

@@ -201,6 +201,10 @@ fn quoted_name(message: &str) -> Option<&str> {
 const TOO_LONG_INTEGER_DETAIL: &str =
     "a larger number is written as a decimal (1e20), then checked against the field's own range";
 
+/// The detail of a decimal beyond the range of 64-bit floats (see [`name_the_fields_range`]).
+const TOO_LARGE_FLOAT_DETAIL: &str =
+    "beyond the range of 64-bit floating-point numbers, then checked against the field's own range";
+
 /// An integer too long for TOML (the parser cannot store it) reported in the terms of its
 /// field: the text is read again with that integer written as a decimal (its digits and
 /// `.0`, the same number) and, for a whole-number field, as the extreme of its sign of each
@@ -212,8 +216,10 @@ const TOO_LONG_INTEGER_DETAIL: &str =
 /// own (`Subject`'s whole numbers). Any other outcome leaves `error` as it is: a field
 /// without an upper bound; digits written with `_` (the parser's value has none) or on a
 /// line without `=` (inside a multi-line array); or a second too-long integer further on,
-/// which the re-reading meets first. Without `retry`, `error` as it is: `parse` reads with
-/// `retry` false, so a file is read at most six times (once, then up to five re-readings).
+/// which the re-reading meets first. A decimal beyond the range of 64-bit floats (`1e400`)
+/// is read again as the largest decimal of its sign (`1e308`) in the same way. Without
+/// `retry`, `error` as it is: `parse` reads with `retry` false, so a file is read at most six
+/// times (once, then up to five re-readings).
 pub(crate) fn name_the_fields_range<T>(
     text: &str,
     error: InputError,
@@ -223,27 +229,32 @@ pub(crate) fn name_the_fields_range<T>(
     if !retry {
         return error;
     }
-    let too_long = error.kind == InputErrorKind::OutOfRange
-        && error.detail.as_deref() == Some(TOO_LONG_INTEGER_DETAIL);
+    let out_of_range = error.kind == InputErrorKind::OutOfRange;
+    let too_long = out_of_range && error.detail.as_deref() == Some(TOO_LONG_INTEGER_DETAIL);
+    let too_large = out_of_range && error.detail.as_deref() == Some(TOO_LARGE_FLOAT_DETAIL);
     let (Some(line), Some(digits), Some(field)) = (error.line, &error.value, &error.field) else {
         return error;
     };
-    if !too_long
-        || !digits
-            .chars()
-            .all(|c| c.is_ascii_digit() || c == '-' || c == '+')
-    {
-        return error;
-    }
-    // The same number as a decimal, then the extreme of its sign of each integer width a
-    // whole-number field may have (each width's out-of-range value is a type error).
-    let extremes: [i64; 4] = if digits.starts_with('-') {
-        [i64::MIN, i32::MIN.into(), i16::MIN.into(), i8::MIN.into()]
+    let integer = digits
+        .chars()
+        .all(|c| c.is_ascii_digit() || c == '-' || c == '+');
+    let replacements: Vec<String> = if too_long && integer {
+        // The same number as a decimal, then the extreme of its sign of each integer width a
+        // whole-number field may have (each width's out-of-range value is a type error).
+        let extremes: [i64; 4] = if digits.starts_with('-') {
+            [i64::MIN, i32::MIN.into(), i16::MIN.into(), i8::MIN.into()]
+        } else {
+            [i64::MAX, u32::MAX.into(), u16::MAX.into(), u8::MAX.into()]
+        };
+        std::iter::once(format!("{digits}.0"))
+            .chain(extremes.iter().map(i64::to_string))
+            .collect()
+    } else if too_large {
+        let sign = if digits.starts_with('-') { "-" } else { "" };
+        vec![format!("{sign}1e308")]
     } else {
-        [i64::MAX, u32::MAX.into(), u16::MAX.into(), u8::MAX.into()]
+        return error;
     };
-    let replacements =
-        std::iter::once(format!("{digits}.0")).chain(extremes.iter().map(i64::to_string));
     for replacement in replacements {
         let Some(retried) = replace_value_on_line(text, line, digits, &replacement) else {
             return error;
@@ -313,9 +324,16 @@ pub(crate) fn convert_toml_error(ctx: &SourceContext, err: &toml::de::Error) -> 
     };
 
     if DeTable::parse(&ctx.text).is_err() {
+        let mut detail = first_line(&message);
+        // The parser's message does not say which key; its span covers it.
+        if detail == "duplicate key"
+            && let Some(key) = &written
+        {
+            detail = format!("duplicate key `{key}` (a key or table given twice)");
+        }
         let mut e = InputError::new(&ctx.file, InputErrorKind::Syntax)
             .line(line)
-            .detail(first_line(&message));
+            .detail(detail);
         if let Some(p) = path {
             e = e.field(p);
         }
@@ -383,6 +401,19 @@ pub(crate) fn convert_toml_error(ctx: &SourceContext, err: &toml::de::Error) -> 
         }
         if let Some(digits) = quoted_name(&message) {
             e = e.value(digits);
+        }
+        return e;
+    }
+    if message.starts_with("floating-point number overflowed") {
+        let mut e = InputError::new(&ctx.file, InputErrorKind::OutOfRange)
+            .line(line)
+            .allowed("of 64-bit floating-point numbers, magnitudes up to about 1.8e308")
+            .detail(TOO_LARGE_FLOAT_DETAIL);
+        if let Some(p) = path {
+            e = e.field(p);
+        }
+        if let Some(w) = written {
+            e = e.value(w);
         }
         return e;
     }
