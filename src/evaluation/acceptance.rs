@@ -1,8 +1,10 @@
 //! The full-cycle acceptance bounds of a stride (issue 6): stance 55–65 % of the cycle on each
 //! side, double support 15–30 % in total, cycle time within 10 % and both step lengths within
-//! 5 % of the subject's measured values: the stride bounds of `check_run.py` (which also checks
-//! the status, the event order and the continuity), in its form |v − m| ≤ tol·m, applied to
-//! every stride of a walk, so that a multi-stride run says itself how many strides meet them.
+//! 5 % of the subject's measured values, in the form |v − m| ≤ tol·m, applied to every stride
+//! of a walk, so that a multi-stride run says itself how many strides meet them. (The
+//! project's acceptance script outside this repository, `check_run.py`, applies the same
+//! bounds to a run's first stride and also checks the status, the event order and the
+//! continuity.)
 
 use super::StrideMetrics;
 use serde::Serialize;

@@ -173,6 +173,19 @@ pub struct MpcSettings {
     /// counted as completed strides before; docs/mpc.md). 0: no such test.
     #[serde(default = "stumble_step_fraction")]
     pub stumble_step_fraction: f64,
+    /// A period ends as a fall when the hip (the pelvis point) comes below this fraction of
+    /// the leg length (thigh + shank, the mean of the two legs) above the ground. Chosen: in
+    /// walking the hip stays within a few centimetres of its height in standing (a
+    /// vertical excursion of about 5 cm; Perry & Burnfield, Gait Analysis, 2nd ed., 2010), and
+    /// even a deep crouch (knees at 60°) keeps it above about 0.75 of the leg length, so 0.55
+    /// is a collapse, not a walk.
+    #[serde(default = "fall_hip_height_fraction")]
+    pub fall_hip_height_fraction: f64,
+    /// A period ends as a fall when the trunk (HAT) tilts from upright by more than this angle
+    /// (rad; 1.0 rad = 57°). Chosen: the trunk moves a few degrees in walking (Perry &
+    /// Burnfield 2010), so this is a fall, not a lean.
+    #[serde(default = "fall_trunk_tilt_rad")]
+    pub fall_trunk_tilt_rad: f64,
     /// Proportional gain (N·m/rad) with which the plant's MPC joints track the applied plan's
     /// predicted joint angles between re-plans (`law::PlannedPath`); 0 with a zero
     /// `tracking_kd_nms_per_rad`: pure feed-forward, the thesis's loop.
@@ -264,6 +277,14 @@ fn passive_stance_ankle() -> PassiveStanceAnkle {
 
 fn stumble_step_fraction() -> f64 {
     0.5
+}
+
+fn fall_hip_height_fraction() -> f64 {
+    0.55
+}
+
+fn fall_trunk_tilt_rad() -> f64 {
+    1.0
 }
 
 /// PD control of the joints the MPC does not drive (thesis Table 3.1): the HAT through the
@@ -706,6 +727,8 @@ impl MpcConfig {
                 fresh_second_step: true,
                 first_step_seed_start: false,
                 stumble_step_fraction: stumble_step_fraction(),
+                fall_hip_height_fraction: fall_hip_height_fraction(),
+                fall_trunk_tilt_rad: fall_trunk_tilt_rad(),
                 tracking_kp_nm_per_rad: 0.0,
                 tracking_kd_nms_per_rad: 0.0,
                 initial_coefficient_nm: 0.0,
@@ -989,7 +1012,7 @@ impl MpcConfig {
     /// [`MpcConfig::validate`] checks them. Two lower bounds depend on the configuration's own
     /// `mpc.internal_step_s`.
     #[rustfmt::skip]
-    fn decimal_ranges(&self) -> [(&'static str, f64, f64, f64, &'static str); 55] {
+    fn decimal_ranges(&self) -> [(&'static str, f64, f64, f64, &'static str); 57] {
         let (m, p, c) = (&self.mpc, &self.pd, &self.constraints);
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
         [
@@ -1004,6 +1027,8 @@ impl MpcConfig {
             // the SQP settings require to be at least the minimum.
             ("mpc.trust_radius_min", m.trust_radius_min, 1e-14, 1e-4, ""),
             ("mpc.stumble_step_fraction", m.stumble_step_fraction, 0.0, 0.95, ""),
+            ("mpc.fall_hip_height_fraction", m.fall_hip_height_fraction, 0.1, 0.95, ""),
+            ("mpc.fall_trunk_tilt_rad", m.fall_trunk_tilt_rad, 0.1, 1.5, "rad"),
             ("mpc.tracking_kp_nm_per_rad", m.tracking_kp_nm_per_rad, 0.0, 1e4, "N*m/rad"),
             ("mpc.tracking_kd_nms_per_rad", m.tracking_kd_nms_per_rad, 0.0, 1e3, "N*m*s/rad"),
             ("pd.hat_kp_nm_per_rad", p.hat_kp_nm_per_rad, 0.0, 1e5, "N*m/rad"),

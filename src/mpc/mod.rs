@@ -400,8 +400,13 @@ impl<'a> PeriodController<'a> {
         let initial_contacts = state.contacts;
         let swing_or_lag = law::other(self.setup.lead);
         let window = self.config.mpc.control_window_s;
-        let standing_height =
-            self.plant.model().params.thigh_r_length + self.plant.model().params.shank_r_length;
+        // The fall test (`mpc.fall_hip_height_fraction`, `mpc.fall_trunk_tilt_rad`).
+        let params = &self.plant.model().params;
+        let leg_length = 0.5
+            * ((params.thigh_r_length + params.shank_r_length)
+                + (params.thigh_l_length + params.shank_l_length));
+        let fall_hip_height = self.config.mpc.fall_hip_height_fraction * leg_length;
+        let fall_trunk_tilt = self.config.mpc.fall_trunk_tilt_rad;
         let mut first = true;
         loop {
             let t0 = state.t;
@@ -476,17 +481,23 @@ impl<'a> PeriodController<'a> {
                         }
                     }
                 }
-                if state.q[1] < 0.55 * standing_height || state.q[2].abs() > 1.0 {
-                    let reason = if state.q[1] < 0.55 * standing_height {
-                        "the hip fell below 55 % of leg length"
+                if state.q[1] < fall_hip_height || state.q[2].abs() > fall_trunk_tilt {
+                    let reason = if state.q[1] < fall_hip_height {
+                        format!(
+                            "the hip fell below {:.0} % of leg length",
+                            100.0 * self.config.mpc.fall_hip_height_fraction
+                        )
                     } else {
-                        "the trunk tilted beyond 57°"
+                        format!(
+                            "the trunk tilted beyond {:.0}°",
+                            fall_trunk_tilt.to_degrees()
+                        )
                     };
                     return self.finish(
                         start_state,
                         PeriodEnd::Fell {
                             time: state.t,
-                            reason: reason.into(),
+                            reason,
                             touchdown: None,
                         },
                         steps,

@@ -1432,9 +1432,16 @@ fn summary_text(
         out.push_str(&strides_text(outcomes));
     }
     if kind == StudyKind::Costs || kind == StudyKind::Actuation {
+        // Each case's angles span its first stride when it completed one, else its first
+        // period (`CaseOutcome::compared_span`).
+        let spans: Vec<&str> = outcomes.iter().map(|o| o.compared_span).collect();
+        let span = match spans.first() {
+            Some(&first) if spans.iter().all(|&s| s == first) => first.replace('_', " "),
+            _ => "first stride where a case completed one, else first period".to_string(),
+        };
         let _ = writeln!(
             out,
-            "first-period joint-angle RMS difference between cases (deg):"
+            "joint-angle RMS difference between cases over the {span} (deg):"
         );
         for (a, b, d) in differences {
             let _ = writeln!(out, "  {a} vs {b}: {d:.2}");
