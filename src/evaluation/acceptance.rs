@@ -1,4 +1,4 @@
-//! The full-cycle acceptance bounds of a stride (issue 6): stance 55–65 % of the cycle on each
+//! The full-cycle acceptance bounds of a stride: stance 55–65 % of the cycle on each
 //! side, double support 15–30 % in total, cycle time within 10 % and both step lengths within
 //! 5 % of the subject's measured values, in the form |v − m| ≤ tol·m, applied to every stride
 //! of a walk, so that a multi-stride run says itself how many strides meet them. (The

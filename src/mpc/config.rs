@@ -122,8 +122,8 @@ pub struct MpcSettings {
     /// as much. A safety net only: a cap that binds makes the result depend on the machine's
     /// speed, so the iteration caps decide, and the default is the largest value allowed,
     /// 600 s (2400 s for a first step). The slowest step measured takes 0.26 s with the
-    /// default preset and 4.2 s with the faithful one (stop 29, this VM), so the cap binds
-    /// only on a machine some 500 times slower. At 30 s (until stop 29) the faithful
+    /// default preset and 4.2 s with the faithful one (on the 2-core development VM), so the cap
+    /// binds only on a machine some 500 times slower. At 30 s (before 0.3.2) the faithful
     /// preset's first single-support solve hit it under an emulation 50–60× slower, and an
     /// unoptimised build, 10–50× slower, could have too (docs/mpc.md).
     pub step_wall_time_s: f64,
@@ -212,9 +212,9 @@ pub struct MpcSettings {
     #[serde(default)]
     pub screen_qp_rows: bool,
     /// Which interior point solves the SQP's QP subproblems: `"dense_interior_point"`
-    /// (default since stop 26; `solver::ipm`: the elastic slacks eliminated row by row, one
+    /// (the default since 0.2.0; `solver::ipm`: the elastic slacks eliminated row by row, one
     /// n×n Cholesky per iteration; the same QP and tolerances, cycles 3.6–6.9× faster) or
-    /// `"clarabel"` (the faithful preset's and the default up to stop 25; measured in
+    /// `"clarabel"` (the faithful preset's, and the default before 0.2.0; measured in
     /// docs/mpc.md).
     #[serde(default)]
     pub qp_method: QpMethod,
@@ -380,9 +380,9 @@ pub struct SingleSupportCosts {
     /// is free). An event-to-event return map to a cycle the model
     /// has walked, as periodic-orbit control of walking robots uses (Westervelt, Grizzle &
     /// Koditschek 2003, IEEE Trans. Autom. Control 48:42–56); the later strides otherwise
-    /// sink and slow (docs/mpc.md, stop 21). The first stride, and so every single cycle, is
+    /// sink and slow (docs/mpc.md, section "Five strides"). The first stride, and so every single cycle, is
     /// unchanged. Not in the thesis (0 in the faithful preset). Default 1e3, measured with
-    /// `gait study strides` over twelve inputs (stop 25): 249 of 360 strides, 122 within
+    /// `gait study strides` over twelve inputs (version 0.1.0): 249 of 360 strides, 122 within
     /// every bound, against 190 and 103 with 0 (docs/mpc.md).
     #[serde(default)]
     pub first_stride_state: f64,
@@ -556,7 +556,7 @@ pub struct ConstraintSettings {
     /// the knee into hyperextension at 13 rad/s as the heel lands (Subject 2 AFO's first
     /// left heel strike: the heel bounced off after 2 ms and the double support that
     /// followed stood on the right toe alone). Off by default: with 10 rad/s the twelve
-    /// inputs' five-stride runs walked 241 strides against 258 (docs/mpc.md, stop 28).
+    /// inputs' five-stride runs walked 241 strides against 258 (docs/mpc.md, section "Five strides").
     #[serde(default)]
     pub swing_knee_rate_at_heel_strike_radps: f64,
     /// How far below the ground a single support's plan puts the swing heel at its end (m).
@@ -766,7 +766,7 @@ impl MpcConfig {
                     foot_placement: 0.0,
                     foot_placement_max: foot_placement_max(),
                     torque_continuity: 0.0,
-                    // 1e3 by measurement (stop 25, docs/mpc.md): five strides over twelve
+                    // 1e3 by measurement (version 0.1.0, docs/mpc.md): five strides over twelve
                     // inputs 249 of 360 (122 within every bound) against 190 (103) without;
                     // the single cycles are the same.
                     first_stride_state: 1.0e3,
@@ -1482,7 +1482,7 @@ mod tests {
         let current = format!("{header}, written by gait 9.9.9.\n{body}");
         let parsed = MpcConfig::parse("config.toml", &current).unwrap();
         assert!(parsed.fields_left_to_defaults(&current).is_empty());
-        // The first field of [costs.single_support], two tables deep, and two of stop 26's.
+        // The first field of [costs.single_support], two tables deep, and two added in 0.2.0.
         let nested = body
             .split("[costs.single_support]\n")
             .nth(1)

@@ -1757,7 +1757,7 @@ mod tests {
     }
 
     /// The steering rule and the QP solver reach the SQP settings of every step: the default
-    /// preset's are the fraction rule and the dense interior point (stop 26), the faithful
+    /// preset's are the fraction rule and the dense interior point (since 0.2.0), the faithful
     /// one keeps N&W's exact rule, Clarabel and the heel aimed at the ground.
     #[test]
     fn the_steering_rule_and_the_qp_method_reach_the_solver() {

@@ -13,7 +13,7 @@
 //!   open-loop solve per basis (the thesis's Laguerre M = 6, a = 0.8, Laguerre variants, the
 //!   cubic B-spline), with the sensitivity of the terminal step length and heel height to the
 //!   decision vector, effort and peak torques; then the closed loop.
-//! - `strides`: issue 6's five strides: Subjects 1, 2 and 4, normal and with the right rigid
+//! - `strides`: five strides of the acceptance cases: Subjects 1, 2 and 4, normal and with the right rigid
 //!   AFO, each under nearly equal inputs (its double-support upward-velocity target moved by
 //!   offsets of about 1e-6 m/s), how many whole strides each walks before a fall or stumble;
 //!   or any one subject or condition (`stride_cases`), to see how far one run of it can be
@@ -223,7 +223,7 @@ pub const STRIDE_STUDY_OFFSETS_MPS: [f64; 4] = [0.0, 1e-6, -1e-6, 2e-6];
 /// Strides each case of the strides study walks.
 pub const STRIDE_STUDY_STRIDES: usize = 5;
 
-/// The strides study's subjects and conditions by default: issue 6's acceptance cases.
+/// The strides study's subjects and conditions by default: the six acceptance cases.
 pub const STRIDE_STUDY_SUBJECTS: [&str; 3] = ["subject1", "subject2", "subject4"];
 /// See [`STRIDE_STUDY_SUBJECTS`].
 pub const STRIDE_STUDY_CONDITIONS: [&str; 2] = ["normal", "afo-right"];
@@ -1458,7 +1458,7 @@ fn bounds_pattern(within: &[bool]) -> String {
     within.iter().map(|&w| if w { 'y' } else { 'n' }).collect()
 }
 
-/// Which cases a strides study walked: issue 6's six by their description, other selections
+/// Which cases a strides study walked: the six acceptance cases by their description, other selections
 /// (`--subject`, `--condition`) as "subject condition" pairs in their order.
 fn stride_study_cases(outcomes: &[CaseOutcome]) -> String {
     let (cases, _) = outcomes_by_case(outcomes);
@@ -1471,7 +1471,8 @@ fn stride_study_cases(outcomes: &[CaseOutcome]) -> String {
         })
         .collect();
     if cases == six {
-        return "Subjects 1, 2 and 4, normal and with the right rigid AFO (issue 6's cases)".into();
+        return "Subjects 1, 2 and 4, normal and with the right rigid AFO (the acceptance cases)"
+            .into();
     }
     cases.join(", ")
 }
@@ -1880,6 +1881,6 @@ mod tests {
                 )
             })
             .collect();
-        assert!(stride_study_cases(&six).contains("issue 6's cases"));
+        assert!(stride_study_cases(&six).contains("the acceptance cases"));
     }
 }
