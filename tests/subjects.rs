@@ -272,6 +272,59 @@ fn the_transtibial_prosthesis_condition_is_a_passive_lighter_shank_and_foot() {
     }
 }
 
+/// `keep_body_mass = true` (a prosthesis user's own file, whose measured mass includes the
+/// prosthesis): the scaled segments are as without it, the others heavier by one common
+/// factor (inertias with them, COMs and lengths unchanged), and the body's mass is the
+/// subject's again; without it the body is lighter by what the scales removed.
+#[test]
+fn keep_body_mass_gives_the_removed_mass_to_the_other_segments() {
+    let s = builtin_subject("subject2").unwrap();
+    let opts = ParameterOptions::default();
+    let n = model_parameters(&s, &load_condition("normal").unwrap(), &opts).unwrap();
+    let lighter = builtin_condition("transtibial-right").unwrap();
+    let text = builtin_condition_text("transtibial_right")
+        .unwrap()
+        .replacen(
+            "target_speed_scale = 0.9",
+            "target_speed_scale = 0.9\nkeep_body_mass = true",
+            1,
+        );
+    let kept = parse_condition("user_transtibial.toml", &text).unwrap();
+    assert!(kept.keep_body_mass && !lighter.keep_body_mass);
+    let (p, k) = (
+        model_parameters(&s, &lighter, &opts).unwrap(),
+        model_parameters(&s, &kept, &opts).unwrap(),
+    );
+    let get = |set: &ModelParameters, name: &str| set.get(name).unwrap();
+    assert!((n.total_mass_kg() - s.anthropometry.mass_kg).abs() < 1e-9);
+    assert!(
+        (k.total_mass_kg() - n.total_mass_kg()).abs() < 1e-9,
+        "{}",
+        k.total_mass_kg()
+    );
+    assert!(p.total_mass_kg() < n.total_mass_kg() - 1.9);
+    for name in [
+        "shank_r_mass",
+        "foot_r_mass",
+        "shank_r_inertia",
+        "foot_r_inertia",
+    ] {
+        assert_eq!(get(&k, name), get(&p, name), "{name}");
+    }
+    let factor = get(&k, "hat_mass") / get(&n, "hat_mass");
+    assert!(factor > 1.02 && factor < 1.04, "{factor}");
+    for segment in ["hat", "thigh_r", "thigh_l", "shank_l", "foot_l"] {
+        for quantity in ["mass", "inertia"] {
+            let name = format!("{segment}_{quantity}");
+            let ratio = get(&k, &name) / get(&n, &name);
+            assert!((ratio - factor).abs() < 1e-12, "{name}: {ratio}");
+        }
+    }
+    for name in ["thigh_r_com", "shank_l_com", "hat_com", "shank_r_length"] {
+        assert_eq!(get(&k, name), get(&n, name), "{name}");
+    }
+}
+
 #[test]
 fn subject2_keeps_script_values_and_table_rounding() {
     let s = builtin_subject("subject2").unwrap();

@@ -114,6 +114,8 @@ struct ConditionFile {
     measured_gait: Option<String>,
     target_speed_scale: Option<f64>,
     #[serde(default)]
+    keep_body_mass: bool,
+    #[serde(default)]
     joints: JointsSpec,
     contact: Option<ContactSpec>,
     convention: Option<ConventionSpec>,
@@ -138,6 +140,12 @@ pub struct Condition {
     /// step length the normal step × √s, at the subject's own walk ratio (a condition known
     /// to slow walking down, such as a prosthesis). `None`: the normal walking as it is.
     pub target_speed_scale: Option<f64>,
+    /// Whether the segments without a `mass_scale` take up the mass the scaled ones lose, in
+    /// proportion to their own masses (and their inertias with them), so that the body keeps
+    /// the subject's measured mass: for a subject whose measured mass already includes a
+    /// lighter replacement (a prosthesis user's own file). `false`: the body is lighter by
+    /// what the scales remove (an able-bodied subject given the replacement).
+    pub keep_body_mass: bool,
     /// Actuation overrides (joints, contact, convention).
     pub overrides: ActuationOverrides,
     /// Segment changes.
@@ -171,6 +179,7 @@ fn parse_condition_once(file: &str, text: &str, retry: bool) -> Result<Condition
     let condition = Condition {
         measured_gait: raw.measured_gait.unwrap_or_else(|| raw.name.clone()),
         target_speed_scale: raw.target_speed_scale,
+        keep_body_mass: raw.keep_body_mass,
         name: raw.name,
         description: raw.description,
         source: raw.source,

@@ -118,6 +118,15 @@ pub fn builtin_subject_text(name: &str) -> Option<&'static str> {
         .map(|(_, _, t)| *t)
 }
 
+/// The embedded text of a builtin condition file (`afo-right` is accepted for `afo_right`).
+pub fn builtin_condition_text(name: &str) -> Option<&'static str> {
+    let key = name.replace('-', "_");
+    BUILTIN_CONDITIONS
+        .iter()
+        .find(|(n, _, _)| *n == key)
+        .map(|(_, _, t)| *t)
+}
+
 /// A builtin subject by name (`subject1`, `subject2`, `subject4`); needs no file system.
 pub fn builtin_subject(name: &str) -> Result<Subject, InputError> {
     let Some(&(builtin, path, text)) = BUILTIN_SUBJECTS.iter().find(|(n, _, _)| *n == name) else {

@@ -369,9 +369,10 @@ pub fn model_parameters(
             "standard gravity (parameter options)",
         ),
     );
+    let body_mass_factor = body_mass_factor(&sp, &a, options.inertia, condition);
     for segment in Segment::ALL {
         let mut model = base_segment(segment, &sp, &a, options.inertia);
-        apply_condition(&mut model, segment, condition, &a)?;
+        apply_condition(&mut model, segment, condition, &a, body_mass_factor)?;
         let n = segment.name();
         let SegmentModel {
             mass,
@@ -565,16 +566,54 @@ fn base_segment(
     }
 }
 
+/// The factor f by which a condition with `keep_body_mass` scales the masses (and inertias)
+/// of the segments it gives no `mass_scale`, so that the body's segment masses keep their sum:
+/// with the scaled segments' masses mᵢ and scales sᵢ and the others' masses m_k,
+/// f = (Σ m_k + Σ (1 − sᵢ) mᵢ) / Σ m_k. 1 without `keep_body_mass` (or without scales).
+fn body_mass_factor(
+    sp: &ScriptParameters,
+    a: &ResolvedAnthropometry,
+    inertia: InertiaConvention,
+    condition: &Condition,
+) -> f64 {
+    if !condition.keep_body_mass {
+        return 1.0;
+    }
+    let (mut kept, mut removed) = (0.0, 0.0);
+    for segment in Segment::ALL {
+        let mass = base_segment(segment, sp, a, inertia).mass.value;
+        match condition
+            .segments
+            .get(segment)
+            .and_then(|spec| spec.mass_scale)
+        {
+            Some(scale) => removed += (1.0 - scale) * mass,
+            None => kept += mass,
+        }
+    }
+    (kept + removed) / kept
+}
+
 fn apply_condition(
     model: &mut SegmentModel,
     segment: Segment,
     condition: &Condition,
     a: &ResolvedAnthropometry,
+    body_mass_factor: f64,
 ) -> Result<(), InputError> {
-    let Some(spec) = condition.segments.get(segment) else {
+    let tag = format!("condition {}", condition.name);
+    let spec = condition.segments.get(segment);
+    if body_mass_factor != 1.0 && spec.and_then(|spec| spec.mass_scale).is_none() {
+        // Before any added mass: the body's own mass is kept, an orthosis adds to it.
+        let note = format!("× {body_mass_factor:.4} keeping the body mass ({tag})");
+        let m = &mut model.mass;
+        m.annotate(m.value * body_mass_factor, false, &note);
+        let i = &mut model.inertia;
+        i.annotate(i.value * body_mass_factor, false, &note);
+    }
+    let Some(spec) = spec else {
         return Ok(());
     };
-    let tag = format!("condition {}", condition.name);
     if let Some(s) = spec.length_scale {
         let note = format!("× {s} length scale ({tag})");
         let note2 = format!("× {s}² length scale ({tag})");

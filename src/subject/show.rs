@@ -271,6 +271,12 @@ pub fn show(subject: &Subject, condition: &Condition, options: &ParameterOptions
             }
         }
     }
+    if condition.keep_body_mass {
+        let _ = writeln!(
+            out,
+            "  keep_body_mass: the other segments take up the mass the scales remove"
+        );
+    }
 
     let _ = writeln!(
         out,
