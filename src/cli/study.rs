@@ -34,7 +34,11 @@ pub struct StudyArgs {
     /// Parallel jobs, 1 to 256 (default: the number of cores, at most 256). The tables do not depend on it.
     #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=256))]
     pub jobs: Option<usize>,
-    /// MPC configuration the study starts from (default: the `default` preset).
+    /// MPC configuration the study starts from (default: the `default` preset). Some cases
+    /// set what they study over it: ic also runs the other preset, actuation turns base
+    /// torques on (it switches them off case by case), laguerre runs the thesis's cases in
+    /// the `faithful` preset. A run's config.toml has its [targets] dropped (each case
+    /// resolves its own).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// No progress bar.
