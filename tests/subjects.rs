@@ -404,33 +404,98 @@ fn a_subject_without_normal_gait_is_warned_about() {
     }
 }
 
-/// A subject file that kept a built-in subject's id is warned about (its runs would be
-/// labelled like the built-in's); the built-in itself and a file with an id of its own are not.
+/// A changed copy of a built-in subject file that kept its id is warned about (its runs
+/// would be labelled like the built-in's); the built-in itself, its own file read by path
+/// and a file with an id of its own are not. The same for a condition file under a built-in
+/// condition's name.
 #[test]
 fn a_file_under_a_built_in_id_is_warned_about() {
     let text = builtin_subject_text("subject2").expect("a built-in subject");
-    let copy = parse_subject("my_subject.toml", text).expect("it loads");
+    let changed = text.replacen("mass_kg = 78.02", "mass_kg = 80.0", 1);
+    assert_ne!(changed, text);
+    let copy = parse_subject("my_subject.toml", &changed).expect("it loads");
     let warning = builtin_id_warning(&copy).expect("a warning");
     assert!(
         warning.starts_with("my_subject.toml: id = \"subject2\""),
         "{warning}"
     );
-    let own_id = text.replacen("id = \"subject2\"", "id = \"clinic_07\"", 1);
-    assert_ne!(own_id, text, "the built-in file names its id");
+    let unchanged = parse_subject("subjects/subject2.toml", text).expect("it loads");
+    assert_eq!(builtin_id_warning(&unchanged), None);
+    let own_id = changed.replacen("id = \"subject2\"", "id = \"clinic_07\"", 1);
+    assert_ne!(own_id, changed, "the built-in file names its id");
     let renamed = parse_subject("clinic_07.toml", &own_id).expect("it loads");
     assert_eq!(builtin_id_warning(&renamed), None);
     for name in builtin_subject_names() {
         let builtin = builtin_subject(name).expect("a built-in subject");
         assert_eq!(builtin_id_warning(&builtin), None, "{name}");
     }
-    assert!(
-        show(
-            &copy,
-            &builtin_condition("normal").unwrap(),
-            &ParameterOptions::default()
-        )
-        .contains(&warning)
+    let normal = builtin_condition("normal").unwrap();
+    assert!(show(&copy, &normal, &ParameterOptions::default()).contains(&warning));
+
+    let condition_text = builtin_condition_text("transtibial_right").unwrap();
+    let kept = condition_text.replacen(
+        "target_speed_scale = 0.9",
+        "target_speed_scale = 0.9\nkeep_body_mass = true",
+        1,
     );
+    let copy = parse_condition("my_prosthesis.toml", &kept).unwrap();
+    let warning = builtin_name_warning(&copy).expect("a warning");
+    assert!(
+        warning.contains("name = \"transtibial_right\""),
+        "{warning}"
+    );
+    assert!(show(&renamed, &copy, &ParameterOptions::default()).contains(&warning));
+    let same = parse_condition("subjects/conditions/transtibial_right.toml", condition_text);
+    assert_eq!(builtin_name_warning(&same.unwrap()), None);
+    for name in builtin_condition_names() {
+        assert_eq!(
+            builtin_name_warning(&builtin_condition(name).unwrap()),
+            None
+        );
+    }
+}
+
+/// A gait record's measures must agree within 25 %: with two cycle-time measures (a cycle
+/// time and stride / speed) the error names both; with several, the one farthest from the
+/// median of the others; twice the step must be the stride. Spreads like the thesis's
+/// records' (a few per cent) pass.
+#[test]
+fn a_gait_records_measures_must_agree() {
+    let minimal = std::fs::read_to_string(data("valid_minimal.toml")).unwrap();
+    let with = |extra: &str| {
+        minimal.replacen(
+            "speed_mps = 1.3\n",
+            &format!("speed_mps = 1.3\n{extra}\n"),
+            1,
+        )
+    };
+    // Stride / speed = 1.40 / 1.3 = 1.077 s.
+    assert!(parse_subject("m.toml", &with("cycle_time_s = 1.2")).is_ok());
+    let error = parse_subject("m.toml", &with("cycle_time_s = 1.4")).unwrap_err();
+    let message = error.to_string();
+    assert_eq!(error.field.as_deref(), Some("gait.normal.cycle_time_s"));
+    assert!(
+        message.contains("gait.normal.stride_length_m.mean / gait.normal.speed_mps")
+            && message.contains("one of the two is mistyped"),
+        "{message}"
+    );
+    // Three measures, the per-side cycle mistyped: it is the one named.
+    let error = parse_subject(
+        "m.toml",
+        &with("cycle_time_s = 1.08\ncycle_time_per_side_s = { left = 1.07, right = 0.107 }"),
+    )
+    .unwrap_err();
+    assert_eq!(
+        error.field.as_deref(),
+        Some("gait.normal.cycle_time_per_side_s.right"),
+        "{error}"
+    );
+    let error = parse_subject("m.toml", &with("step_length_m = 1.4")).unwrap_err();
+    assert_eq!(error.field.as_deref(), Some("gait.normal.step_length_m"));
+    assert!(parse_subject("m.toml", &with("step_length_m = 0.69")).is_ok());
+    for name in builtin_subject_names() {
+        assert!(builtin_subject(name).is_ok(), "{name}");
+    }
 }
 
 #[test]

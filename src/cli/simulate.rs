@@ -42,6 +42,9 @@ pub fn load_inputs(args: &SimulateArgs) -> Result<(Inputs, PathBuf), CliError> {
         eprintln!("warning: {warning}");
     }
     let condition = gaitmpc::subject::load_condition(&args.condition)?;
+    if let Some(warning) = gaitmpc::subject::builtin_name_warning(&condition) {
+        eprintln!("warning: {warning}");
+    }
     let (config, resolved_run) = super::load_config(args.config.as_deref())?;
     let inputs = Inputs::new(subject, condition, config, args.strides as usize);
     if let (Some(path), Some(resolved)) = (&args.config, &resolved_run) {

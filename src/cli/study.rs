@@ -143,6 +143,12 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
                     eprintln!("warning: {warning}");
                 }
             }
+            if let Some(file) = condition {
+                let condition = gaitmpc::subject::load_condition(file)?;
+                if let Some(warning) = gaitmpc::subject::builtin_name_warning(&condition) {
+                    eprintln!("warning: {warning}");
+                }
+            }
             let (subjects, conditions) =
                 study::stride_selection(subject.as_deref(), condition.as_deref());
             study::stride_cases(&base, &subjects, &conditions, &offsets)?

@@ -650,9 +650,9 @@ fn ends_in_dots(dir: &Path) -> bool {
 /// an existing `dir` is first renamed aside (`.NAME.previous-PID`), the sibling renamed into
 /// its place, and only then the old folder deleted. On an error before the swap the sibling
 /// is removed and `dir` is left as it was; if the second rename fails, the old folder is
-/// renamed back. (Only deleting the set-aside folder can fail after the swap; it is then
-/// left beside `dir`, not half of `dir`.) `io_error` names the path of a failed file-system
-/// operation.
+/// renamed back. Only deleting the set-aside folder can fail after the swap: it is then left
+/// beside `dir` (hidden, removed by the next write from the same process id) and the write
+/// counts as done. `io_error` names the path of a failed file-system operation.
 pub fn write_whole<T, E>(
     dir: &Path,
     fallback_name: &str,
@@ -699,7 +699,9 @@ pub fn write_whole<T, E>(
         return Err(io_error(dir, e));
     }
     if had_previous {
-        std::fs::remove_dir_all(&previous).map_err(|e| io_error(&previous, e))?;
+        // `dir` is whole: a folder set aside that cannot be deleted is left beside it (the
+        // next write removes it), not reported as a failed write.
+        let _ = std::fs::remove_dir_all(&previous);
     }
     Ok(written)
 }

@@ -950,32 +950,79 @@ fn validate_gait_phases(ctx: &SourceContext, p: &str, g: &MeasuredGait) -> Resul
 /// How far (relative) two measures of one quantity in a gait record may differ: the report's
 /// means come from different strides and sides (the thesis's records agree within 1–3 %:
 /// Subject 2's cycle 1.14 s against stride / speed 1.136 s and 60 / strides per minute
-/// 1.13–1.15 s), so 15 % catches a mistyped value (0.3 for 1.3 s), not a measurement's spread.
-pub const GAIT_CONSISTENCY_TOLERANCE: f64 = 0.15;
+/// 1.13–1.15 s), and a speed may come from a separate timed walk; 25 % still catches a
+/// mistyped value (0.3 for 1.3 s, a step entered as the stride), not a measurement's spread.
+pub const GAIT_CONSISTENCY_TOLERANCE: f64 = 0.25;
+
+/// One measure of a gait record's cycle time.
+struct CycleEstimate {
+    /// The field(s) it comes from, as the error names them.
+    field: String,
+    /// The field whose line the error points at.
+    line_field: String,
+    /// The value(s) as written, with units.
+    value: String,
+    /// The cycle time it gives (s).
+    cycle_s: f64,
+}
 
 /// The record's timing and speed agree with each other within
-/// [`GAIT_CONSISTENCY_TOLERANCE`]. Each of `cycle_time_s`, `cycle_time_computed_s`, each
-/// side's `cycle_time_per_side_s`, 60 / each side's `strides_per_min` and stride length /
-/// `speed_mps` (stride L m, speed v m/s: L / v s) gives a cycle time; with two or more, the one
-/// farthest from their median (the mistyped one, when one is) must be within the tolerance of
-/// it, and the error names it. `speed_statures_per_s` · height must agree with `speed_mps`.
+/// [`GAIT_CONSISTENCY_TOLERANCE`]:
+/// - twice `step_length_m` against `stride_length_m`, when both are given;
+/// - the cycle times given by `cycle_time_s`, `cycle_time_computed_s`, each side's
+///   `cycle_time_per_side_s`, 60 / each side's `strides_per_min` and stride / speed (stride
+///   L m, or twice the step, and speed v m/s: L / v s): with two of them, the two; with
+///   three or more, each against the median of the others, the one farthest from its
+///   others' median named (the mistyped one, when one is);
+/// - `speed_statures_per_s` · height against `speed_mps`.
+///
+/// A relative difference |a / b − 1| above the tolerance is an error.
 fn validate_gait_consistency(
     ctx: &SourceContext,
     p: &str,
     g: &MeasuredGait,
     height_m: f64,
 ) -> Result<(), InputError> {
-    let tolerance_pct = 100.0 * GAIT_CONSISTENCY_TOLERANCE;
-    // (field, its value, its unit, the cycle time it implies in s)
-    let mut cycles: Vec<(String, f64, &str, f64)> = Vec::new();
-    let mut add = |name: &str, value: Option<f64>, unit: &'static str, cycle: fn(f64) -> f64| {
+    let tolerance = GAIT_CONSISTENCY_TOLERANCE;
+    let tolerance_pct = 100.0 * tolerance;
+    let apart = |a: f64, b: f64| (a / b - 1.0).abs();
+    let field = |name: &str| mean_field(ctx, &format!("{p}.{name}"));
+    let inconsistent = |e: &CycleEstimate, detail: String| {
+        ctx.error(InputErrorKind::Inconsistent, &e.field)
+            .line(super::tomlpath::line_of_path(&ctx.text, &e.line_field))
+            .value(e.value.clone())
+            .detail(detail)
+    };
+    let (step, stride) = (mean(&g.step_length_m), mean(&g.stride_length_m));
+    if let (Some(step), Some(stride)) = (step, stride)
+        && apart(2.0 * step, stride) > tolerance
+    {
+        return Err(ctx
+            .error(InputErrorKind::Inconsistent, &field("step_length_m"))
+            .value(format!("{step} m"))
+            .detail(format!(
+                "a stride is two steps, and twice it is {:.3} m against {} = {stride} m, {:.0} % \
+                 apart (at most {tolerance_pct:.0} %); one of the two is mistyped",
+                2.0 * step,
+                field("stride_length_m"),
+                100.0 * apart(2.0 * step, stride)
+            )));
+    }
+    let mut cycles: Vec<CycleEstimate> = Vec::new();
+    let mut add = |name: String, value: Option<f64>, unit: &str, cycle: fn(f64) -> f64| {
         if let Some(v) = value {
-            cycles.push((mean_field(ctx, &format!("{p}.{name}")), v, unit, cycle(v)));
+            let field = field(&name);
+            cycles.push(CycleEstimate {
+                line_field: field.clone(),
+                field,
+                value: format!("{v} {unit}"),
+                cycle_s: cycle(v),
+            });
         }
     };
-    add("cycle_time_s", mean(&g.cycle_time_s), "s", |t| t);
+    add("cycle_time_s".into(), mean(&g.cycle_time_s), "s", |t| t);
     add(
-        "cycle_time_computed_s",
+        "cycle_time_computed_s".into(),
         mean(&g.cycle_time_computed_s),
         "s",
         |t| t,
@@ -984,64 +1031,95 @@ fn validate_gait_consistency(
         let suffix = side.name();
         let per_side = side_mean(&g.cycle_time_per_side_s, side);
         add(
-            &format!("cycle_time_per_side_s.{suffix}"),
+            format!("cycle_time_per_side_s.{suffix}"),
             per_side,
             "s",
             |t| t,
         );
         let rate = side_mean(&g.strides_per_min, side);
-        add(&format!("strides_per_min.{suffix}"), rate, "1/min", |r| {
+        add(format!("strides_per_min.{suffix}"), rate, "1/min", |r| {
             60.0 / r
         });
     }
-    let stride = mean(&g.stride_length_m).or_else(|| mean(&g.step_length_m).map(|s| 2.0 * s));
-    if let (Some(stride), Some(speed)) = (stride, mean(&g.speed_mps)) {
-        let field = mean_field(ctx, &format!("{p}.speed_mps"));
-        cycles.push((field, speed, "m/s", stride / speed));
+    let length = match (stride, step) {
+        (Some(stride), _) => Some((field("stride_length_m"), stride, stride)),
+        (None, Some(step)) => Some((field("step_length_m"), step, 2.0 * step)),
+        (None, None) => None,
+    };
+    if let (Some((length_field, written, stride)), Some(speed)) = (length, mean(&g.speed_mps)) {
+        let speed_field = field("speed_mps");
+        cycles.push(CycleEstimate {
+            field: format!("{length_field} / {speed_field}"),
+            line_field: speed_field,
+            value: format!("{written} m / {speed} m/s"),
+            cycle_s: stride / speed,
+        });
     }
-    if cycles.len() >= 2 {
-        let mut implied: Vec<f64> = cycles.iter().map(|c| c.3).collect();
-        implied.sort_by(f64::total_cmp);
-        let n = implied.len();
-        let median = 0.5 * (implied[(n - 1) / 2] + implied[n / 2]);
-        let deviation = |c: &(String, f64, &str, f64)| (c.3 / median - 1.0).abs();
-        let worst = cycles
-            .iter()
-            .max_by(|a, b| deviation(a).total_cmp(&deviation(b)))
-            .expect("two or more");
-        if deviation(worst) > GAIT_CONSISTENCY_TOLERANCE {
-            let (field, value, unit, cycle) = worst;
-            let how = if *unit == "s" {
-                String::new()
-            } else if *unit == "m/s" {
-                format!(" (with the stride {} m)", stride.unwrap_or_default())
-            } else {
-                " (60 / strides per minute)".to_string()
-            };
-            return Err(ctx
-                .error(InputErrorKind::Inconsistent, field)
-                .value(format!("{value} {unit}"))
-                .detail(format!(
-                    "it gives a cycle time of {cycle:.3} s{how}, {:.0} % from the record's other \
-                     timings (their median {median:.3} s); they may differ by at most \
-                     {tolerance_pct:.0} %",
-                    100.0 * deviation(worst)
-                )));
+    match &cycles[..] {
+        [a, b] if apart(a.cycle_s.max(b.cycle_s), a.cycle_s.min(b.cycle_s)) > tolerance => {
+            return Err(inconsistent(
+                a,
+                format!(
+                    "it gives a cycle time of {:.3} s and {} = {} gives one of {:.3} s, {:.0} % apart \
+                     (at most {tolerance_pct:.0} %); one of the two is mistyped",
+                    a.cycle_s,
+                    b.field,
+                    b.value,
+                    b.cycle_s,
+                    100.0 * apart(a.cycle_s.max(b.cycle_s), a.cycle_s.min(b.cycle_s))
+                ),
+            ));
         }
+        estimates if estimates.len() >= 3 => {
+            // Each estimate against the median of the others.
+            let others_median = |i: usize| {
+                let mut others: Vec<f64> = estimates
+                    .iter()
+                    .enumerate()
+                    .filter(|&(k, _)| k != i)
+                    .map(|(_, e)| e.cycle_s)
+                    .collect();
+                others.sort_by(f64::total_cmp);
+                let n = others.len();
+                0.5 * (others[(n - 1) / 2] + others[n / 2])
+            };
+            let deviations: Vec<(f64, f64)> = (0..estimates.len())
+                .map(|i| {
+                    let median = others_median(i);
+                    (apart(estimates[i].cycle_s, median), median)
+                })
+                .collect();
+            let (worst, &(deviation, median)) = deviations
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.0.total_cmp(&b.1.0))
+                .expect("three or more");
+            if deviation > tolerance {
+                let e = &estimates[worst];
+                return Err(inconsistent(
+                    e,
+                    format!(
+                        "it gives a cycle time of {:.3} s, {:.0} % from the median of the \
+                         record's other timings, {median:.3} s (at most {tolerance_pct:.0} %)",
+                        e.cycle_s,
+                        100.0 * deviation
+                    ),
+                ));
+            }
+        }
+        _ => {}
     }
     if let (Some(statures), Some(speed)) = (mean(&g.speed_statures_per_s), mean(&g.speed_mps))
-        && (statures * height_m / speed - 1.0).abs() > GAIT_CONSISTENCY_TOLERANCE
+        && apart(statures * height_m, speed) > tolerance
     {
         return Err(ctx
-            .error(
-                InputErrorKind::Inconsistent,
-                &mean_field(ctx, &format!("{p}.speed_statures_per_s")),
-            )
+            .error(InputErrorKind::Inconsistent, &field("speed_statures_per_s"))
             .value(format!("{statures} 1/s"))
             .detail(format!(
-                "times the height {height_m} m it is {:.3} m/s, while {p}.speed_mps is {speed} \
-                 m/s; they may differ by at most {tolerance_pct:.0} %",
-                statures * height_m
+                "times the height {height_m} m it is {:.3} m/s, while {} is {speed} m/s (at \
+                 most {tolerance_pct:.0} % apart)",
+                statures * height_m,
+                field("speed_mps")
             )));
     }
     Ok(())

@@ -213,6 +213,20 @@ fn validate(c: &Condition) -> Result<(), InputError> {
     if let Some(scale) = c.target_speed_scale {
         check_range(ctx, "target_speed_scale", scale, 0.3, 1.5, "")?;
     }
+    let scaled = |segment: Segment| c.segments.get(segment).and_then(|s| s.mass_scale);
+    if c.keep_body_mass
+        && Segment::ALL
+            .into_iter()
+            .all(|segment| scaled(segment).is_some())
+    {
+        return Err(ctx
+            .error(InputErrorKind::Inconsistent, "keep_body_mass")
+            .value("true")
+            .detail(
+                "every segment has a mass_scale, so none is left to take up the removed mass; \
+                 leave at least one segment unscaled or set keep_body_mass = false",
+            ));
+    }
     validate_overrides(ctx, "", &c.overrides)?;
     // Each side's orthosis parts share one orthosis mass (an orthosis per leg: a condition
     // with both legs braced gives each leg's parts fractions of the same mass).

@@ -2,7 +2,7 @@
 //! passive and contact model, the clinical angle convention, and normative reference data.
 //!
 //! - Subject files (`subjects/subject1.toml`, `subject2.toml`, `subject4.toml`; builtins are
-//!   embedded): [`load_subject`], [`builtin_subject`], [`Subject`], [`builtin_id_warning`].
+//!   embedded): [`load_subject`], [`builtin_subject`], [`Subject`], [`builtin_id_warning`], [`builtin_name_warning`].
 //! - Model parameters exactly as the thesis's Appendix B script computes them
 //!   ([`ScriptParameters`]) and the named `sagittal7` parameters ([`model_parameters`],
 //!   [`ModelParameters`]).
@@ -173,17 +173,35 @@ pub fn load_subject(path_or_builtin: &str) -> Result<Subject, InputError> {
     anthropometry::parse_subject(path_or_builtin, &text)
 }
 
-/// The warning for a subject read from a file under a built-in subject's id (a copy of
-/// `subjects/subject2.toml` that kept `id = "subject2"`): its run folders, summaries and study
-/// rows are labelled exactly like the built-in's. `None` for a built-in or an id of its own.
+/// The warning for a subject read from a file under a built-in subject's id whose text is
+/// not the built-in's (a copy of `subjects/subject2.toml` that was changed but kept
+/// `id = "subject2"`): its run folders, summaries and study rows are labelled exactly like
+/// the built-in's. `None` for a built-in, the built-in's own file read by its path, or an
+/// id of its own.
 pub fn builtin_id_warning(subject: &Subject) -> Option<String> {
-    if subject.builtin.is_some() || !builtin_subject_names().contains(&subject.id.as_str()) {
+    let builtin_text = builtin_subject_text(&subject.id)?;
+    if subject.builtin.is_some() || subject.ctx.text == builtin_text {
         return None;
     }
     Some(format!(
         "{}: id = \"{}\" is the id of a built-in subject, so this file's runs and study rows \
          are labelled like the built-in's; give the file an id of its own",
         subject.file, subject.id
+    ))
+}
+
+/// The warning for a condition read from a file under a built-in condition's name whose
+/// text is not the built-in's (a changed copy of `transtibial_right.toml` that kept
+/// `name = "transtibial_right"`), as [`builtin_id_warning`] for subjects.
+pub fn builtin_name_warning(condition: &Condition) -> Option<String> {
+    let builtin_text = builtin_condition_text(&condition.name)?;
+    if condition.builtin.is_some() || condition.ctx.text == builtin_text {
+        return None;
+    }
+    Some(format!(
+        "{}: name = \"{}\" is the name of a built-in condition, so this file's runs and study \
+         rows are labelled like the built-in's; give the file a name of its own",
+        condition.file, condition.name
     ))
 }
 

@@ -277,6 +277,9 @@ pub fn show(subject: &Subject, condition: &Condition, options: &ParameterOptions
             "  keep_body_mass: the other segments take up the mass the scales remove"
         );
     }
+    if let Some(warning) = super::builtin_name_warning(condition) {
+        let _ = writeln!(out, "  warning: {warning}");
+    }
 
     let _ = writeln!(
         out,

@@ -202,8 +202,7 @@ const TOO_LONG_INTEGER_DETAIL: &str =
     "a larger number is written as a decimal (1e20), then checked against the field's own range";
 
 /// The detail of a decimal beyond the range of 64-bit floats (see [`name_the_fields_range`]).
-const TOO_LARGE_FLOAT_DETAIL: &str =
-    "beyond the range of 64-bit floating-point numbers, then checked against the field's own range";
+const TOO_LARGE_FLOAT_DETAIL: &str = "a number beyond the range of 64-bit floating-point numbers";
 
 /// An integer too long for TOML (the parser cannot store it) reported in the terms of its
 /// field: the text is read again with that integer written as a decimal (its digits and
@@ -271,10 +270,20 @@ pub(crate) fn name_the_fields_range<T>(
                     ..field_error
                 };
             }
-            // A whole-number field rejects the decimal: try the integer next.
+            // A whole-number field rejects the decimal: try the integer next (a decimal too
+            // large for a float has no integer to try: the field's type error is the answer).
             Err(field_error)
                 if field_error.kind == InputErrorKind::WrongType
-                    && field_error.field.as_deref() == Some(&**field) => {}
+                    && field_error.field.as_deref() == Some(&**field) =>
+            {
+                if too_large {
+                    return InputError {
+                        value: Some(digits.clone()),
+                        line: Some(line),
+                        ..field_error
+                    };
+                }
+            }
             _ => return error,
         }
     }
