@@ -418,6 +418,14 @@ pub(crate) fn convert_toml_error(ctx: &SourceContext, err: &toml::de::Error) -> 
             .line(line)
             .allowed("of 64-bit floating-point numbers, magnitudes up to about 1.8e308")
             .detail(TOO_LARGE_FLOAT_DETAIL);
+        // An element of an array: the key written first on its line names the field.
+        let path = path.or_else(|| {
+            let start = span.as_ref()?.start;
+            let line_start = ctx.text[..start].rfind('\n').map_or(0, |i| i + 1);
+            let key_offset = line_start
+                + (ctx.text[line_start..].len() - ctx.text[line_start..].trim_start().len());
+            path_at_offset(&ctx.text, key_offset)
+        });
         if let Some(p) = path {
             e = e.field(p);
         }
