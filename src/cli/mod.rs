@@ -43,6 +43,17 @@ impl From<InputError> for CliError {
     }
 }
 
+/// The warnings, for stderr, about a subject or condition file that is a changed copy of a
+/// built-in keeping its id or name (`subject::builtin_id_warning`, `builtin_name_warning`).
+pub fn copy_warnings(
+    subject: &gaitmpc::subject::Subject,
+    condition: &gaitmpc::subject::Condition,
+) -> impl Iterator<Item = String> {
+    gaitmpc::subject::builtin_id_warning(subject)
+        .into_iter()
+        .chain(gaitmpc::subject::builtin_name_warning(condition))
+}
+
 /// The configuration `--config` names, with its warnings printed on stderr, and the run it
 /// was resolved for when it is a run folder's `config.toml`; the default preset without one.
 pub fn load_config(

@@ -38,11 +38,8 @@ pub struct SimulateArgs {
 /// Loads and validates every input: subject, condition, configuration, output folder.
 pub fn load_inputs(args: &SimulateArgs) -> Result<(Inputs, PathBuf), CliError> {
     let subject = gaitmpc::subject::load_subject(&args.subject)?;
-    if let Some(warning) = gaitmpc::subject::builtin_id_warning(&subject) {
-        eprintln!("warning: {warning}");
-    }
     let condition = gaitmpc::subject::load_condition(&args.condition)?;
-    if let Some(warning) = gaitmpc::subject::builtin_name_warning(&condition) {
+    for warning in super::copy_warnings(&subject, &condition) {
         eprintln!("warning: {warning}");
     }
     let (config, resolved_run) = super::load_config(args.config.as_deref())?;

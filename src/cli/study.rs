@@ -137,23 +137,24 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
             }));
         }
         (subject, condition) => {
-            if let Some(file) = subject {
-                let subject = gaitmpc::subject::load_subject(file)?;
-                if let Some(warning) = gaitmpc::subject::builtin_id_warning(&subject) {
-                    eprintln!("warning: {warning}");
-                }
-            }
-            if let Some(file) = condition {
-                let condition = gaitmpc::subject::load_condition(file)?;
-                if let Some(warning) = gaitmpc::subject::builtin_name_warning(&condition) {
-                    eprintln!("warning: {warning}");
-                }
-            }
             let (subjects, conditions) =
                 study::stride_selection(subject.as_deref(), condition.as_deref());
             study::stride_cases(&base, &subjects, &conditions, &offsets)?
         }
     };
+    // Each changed copy of a built-in once (the cases share subjects and conditions).
+    let warnings: std::collections::BTreeSet<String> = cases
+        .iter()
+        .flat_map(|case| {
+            super::copy_warnings(
+                &case.prepared.inputs.subject,
+                &case.prepared.inputs.condition,
+            )
+        })
+        .collect();
+    for warning in warnings {
+        eprintln!("warning: {warning}");
+    }
     if cases.is_empty() {
         return Err(CliError::Internal(format!(
             "study {}: no case could be set up (the preparatory double support did not end)",

@@ -1056,19 +1056,22 @@ fn validate_gait_consistency(
         });
     }
     match &cycles[..] {
-        [a, b] if apart(a.cycle_s.max(b.cycle_s), a.cycle_s.min(b.cycle_s)) > tolerance => {
-            return Err(inconsistent(
-                a,
-                format!(
-                    "it gives a cycle time of {:.3} s and {} = {} gives one of {:.3} s, {:.0} % apart \
-                     (at most {tolerance_pct:.0} %); one of the two is mistyped",
-                    a.cycle_s,
-                    b.field,
-                    b.value,
-                    b.cycle_s,
-                    100.0 * apart(a.cycle_s.max(b.cycle_s), a.cycle_s.min(b.cycle_s))
-                ),
-            ));
+        [a, b] => {
+            let deviation = apart(a.cycle_s.max(b.cycle_s), a.cycle_s.min(b.cycle_s));
+            if deviation > tolerance {
+                return Err(inconsistent(
+                    a,
+                    format!(
+                        "it gives a cycle time of {:.3} s and {} = {} gives one of {:.3} s, \
+                         {:.0} % apart (at most {tolerance_pct:.0} %); one of the two is mistyped",
+                        a.cycle_s,
+                        b.field,
+                        b.value,
+                        b.cycle_s,
+                        100.0 * deviation
+                    ),
+                ));
+            }
         }
         estimates if estimates.len() >= 3 => {
             // Each estimate against the median of the others.
@@ -1156,19 +1159,22 @@ impl Subject {
 
     /// Step length (m): measured (Subject 4: Table 4.1), or half the measured stride.
     pub fn step_length_m(&self, condition: &str) -> Option<f64> {
-        let g = self.measured_gait(condition)?;
-        mean(&g.step_length_m).or_else(|| mean(&g.stride_length_m).map(|s| s / 2.0))
+        self.step_length_source(condition).map(|(_, step)| step)
     }
 
     /// The field of the `[gait.CONDITION]` record [`step_length_m`](Self::step_length_m)
     /// comes from (`step_length_m` or `stride_length_m`), if either has a value.
     pub fn step_length_field(&self, condition: &str) -> Option<&'static str> {
+        self.step_length_source(condition).map(|(field, _)| field)
+    }
+
+    /// The step length (m) and the record's field it comes from: the measured step, else
+    /// half the measured stride.
+    fn step_length_source(&self, condition: &str) -> Option<(&'static str, f64)> {
         let g = self.measured_gait(condition)?;
-        if mean(&g.step_length_m).is_some() {
-            Some("step_length_m")
-        } else {
-            mean(&g.stride_length_m).map(|_| "stride_length_m")
-        }
+        mean(&g.step_length_m)
+            .map(|step| ("step_length_m", step))
+            .or_else(|| mean(&g.stride_length_m).map(|stride| ("stride_length_m", stride / 2.0)))
     }
 
     /// Cycle time (s): the report's actual cycle time, else its computed one, else stride length

@@ -118,13 +118,19 @@ pub fn builtin_subject_text(name: &str) -> Option<&'static str> {
         .map(|(_, _, t)| *t)
 }
 
-/// The embedded text of a builtin condition file (`afo-right` is accepted for `afo_right`).
-pub fn builtin_condition_text(name: &str) -> Option<&'static str> {
+/// The builtin condition `name` (`afo-right` is accepted for `afo_right`): (name, repository
+/// path, text).
+fn builtin_condition_entry(name: &str) -> Option<(&'static str, &'static str, &'static str)> {
     let key = name.replace('-', "_");
     BUILTIN_CONDITIONS
         .iter()
         .find(|(n, _, _)| *n == key)
-        .map(|(_, _, t)| *t)
+        .copied()
+}
+
+/// The embedded text of a builtin condition file (`afo-right` is accepted for `afo_right`).
+pub fn builtin_condition_text(name: &str) -> Option<&'static str> {
+    builtin_condition_entry(name).map(|(_, _, text)| text)
 }
 
 /// A builtin subject by name (`subject1`, `subject2`, `subject4`); needs no file system.
@@ -179,36 +185,56 @@ pub fn load_subject(path_or_builtin: &str) -> Result<Subject, InputError> {
 /// the built-in's. `None` for a built-in, the built-in's own file read by its path, or an
 /// id of its own.
 pub fn builtin_id_warning(subject: &Subject) -> Option<String> {
-    let builtin_text = builtin_subject_text(&subject.id)?;
-    if subject.builtin.is_some() || subject.ctx.text == builtin_text {
-        return None;
-    }
-    Some(format!(
-        "{}: id = \"{}\" is the id of a built-in subject, so this file's runs and study rows \
-         are labelled like the built-in's; give the file an id of its own",
-        subject.file, subject.id
-    ))
+    changed_copy_warning(
+        &subject.file,
+        &subject.ctx.text,
+        subject.builtin.is_some(),
+        builtin_subject_text(&subject.id)?,
+        ("id", &subject.id, "the id of a built-in subject", "an id"),
+    )
 }
 
 /// The warning for a condition read from a file under a built-in condition's name whose
 /// text is not the built-in's (a changed copy of `transtibial_right.toml` that kept
 /// `name = "transtibial_right"`), as [`builtin_id_warning`] for subjects.
 pub fn builtin_name_warning(condition: &Condition) -> Option<String> {
-    let builtin_text = builtin_condition_text(&condition.name)?;
-    if condition.builtin.is_some() || condition.ctx.text == builtin_text {
+    changed_copy_warning(
+        &condition.file,
+        &condition.ctx.text,
+        condition.builtin.is_some(),
+        builtin_condition_text(&condition.name)?,
+        (
+            "name",
+            &condition.name,
+            "the name of a built-in condition",
+            "a name",
+        ),
+    )
+}
+
+/// The warning of [`builtin_id_warning`] and [`builtin_name_warning`]: a file (`file`, its
+/// `text`) whose key (`key = "value"`, what that value is, what to give instead) is a
+/// built-in's, with text other than the built-in's `builtin_text`; `None` for the built-in
+/// itself (`is_builtin`) or its own file.
+fn changed_copy_warning(
+    file: &str,
+    text: &str,
+    is_builtin: bool,
+    builtin_text: &str,
+    (key, value, what, instead): (&str, &str, &str, &str),
+) -> Option<String> {
+    if is_builtin || text == builtin_text {
         return None;
     }
     Some(format!(
-        "{}: name = \"{}\" is the name of a built-in condition, so this file's runs and study \
-         rows are labelled like the built-in's; give the file a name of its own",
-        condition.file, condition.name
+        "{file}: {key} = \"{value}\" is {what}, so this file's runs and study rows are \
+         labelled like the built-in's; give the file {instead} of its own"
     ))
 }
 
 /// A builtin condition by name (`normal`, `afo_right`; `afo-right` is accepted).
 pub fn builtin_condition(name: &str) -> Result<Condition, InputError> {
-    let key = name.replace('-', "_");
-    let Some(&(builtin, path, text)) = BUILTIN_CONDITIONS.iter().find(|(n, _, _)| *n == key) else {
+    let Some((builtin, path, text)) = builtin_condition_entry(name) else {
         return Err(
             InputError::new("builtin conditions", InputErrorKind::UnknownName)
                 .value(format!("\"{name}\""))

@@ -369,9 +369,9 @@ pub fn model_parameters(
             "standard gravity (parameter options)",
         ),
     );
-    let body_mass_factor = body_mass_factor(&sp, &a, options.inertia, condition);
-    for segment in Segment::ALL {
-        let mut model = base_segment(segment, &sp, &a, options.inertia);
+    let base_models = Segment::ALL.map(|segment| base_segment(segment, &sp, &a, options.inertia));
+    let body_mass_factor = body_mass_factor(&base_models, condition);
+    for (segment, mut model) in Segment::ALL.into_iter().zip(base_models) {
         apply_condition(&mut model, segment, condition, &a, body_mass_factor)?;
         let n = segment.name();
         let SegmentModel {
@@ -567,21 +567,17 @@ fn base_segment(
 }
 
 /// The factor f by which a condition with `keep_body_mass` scales the masses (and inertias)
-/// of the segments it gives no `mass_scale`, so that the body's segment masses keep their sum:
+/// of the segments it gives no `mass_scale` (their models before the condition:
+/// `base_models`, in `Segment::ALL`'s order), so that the body's segment masses keep their sum:
 /// with the scaled segments' masses mᵢ and scales sᵢ and the others' masses m_k,
 /// f = (Σ m_k + Σ (1 − sᵢ) mᵢ) / Σ m_k. 1 without `keep_body_mass` (or without scales).
-fn body_mass_factor(
-    sp: &ScriptParameters,
-    a: &ResolvedAnthropometry,
-    inertia: InertiaConvention,
-    condition: &Condition,
-) -> f64 {
+fn body_mass_factor(base_models: &[SegmentModel], condition: &Condition) -> f64 {
     if !condition.keep_body_mass {
         return 1.0;
     }
     let (mut kept, mut removed) = (0.0, 0.0);
-    for segment in Segment::ALL {
-        let mass = base_segment(segment, sp, a, inertia).mass.value;
+    for (segment, model) in Segment::ALL.into_iter().zip(base_models) {
+        let mass = model.mass.value;
         match condition
             .segments
             .get(segment)
