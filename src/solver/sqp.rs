@@ -893,7 +893,12 @@ impl SqpSolver {
         };
         let mut m_step = linearized_infeasibility(&w.current, n, &w.step);
 
-        if has_constraints && m_step > zero {
+        // A step that already removes the fraction ε₁ of the current linearised
+        // infeasibility meets the steering test for any best achievable m ≥ 0, and has
+        // shown that the point is not locally infeasible: the feasibility QP could not
+        // change the outcome unless the exact test (m(d) ≤ zero) is asked for.
+        let steering_met = !s.exact_feasibility_steering && m0 - m_step >= s.steering_fraction * m0;
+        if has_constraints && m_step > zero && !steering_met {
             // The best linearised feasibility achievable in the trust region.
             let info = qp.solve_feasibility_within(remaining);
             account(record, stats, info);
