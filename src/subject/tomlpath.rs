@@ -197,6 +197,30 @@ fn quoted_name(message: &str) -> Option<&str> {
     Some(&message[start..start + len])
 }
 
+/// The offset of the key of the outermost array that holds `offset` (an element's), found
+/// by walking back over brackets to the `=` before the array's opening `[`; `None` outside
+/// an array. Brackets inside comments or strings between the two can mislead it (then the
+/// error names no field, or another one on an earlier line).
+fn array_key_offset(text: &str, offset: usize) -> Option<usize> {
+    let before = text.get(..offset)?;
+    let mut depth = 0usize;
+    let mut inside = false;
+    for (i, c) in before.char_indices().rev() {
+        match c {
+            ']' => depth += 1,
+            '[' if depth == 0 => inside = true,
+            '[' => depth -= 1,
+            '=' if depth == 0 && inside => {
+                let line_start = before[..i].rfind('\n').map_or(0, |n| n + 1);
+                let line = &before[line_start..i];
+                return Some(line_start + (line.len() - line.trim_start().len()));
+            }
+            _ => {}
+        }
+    }
+    None
+}
+
 /// The detail of an integer too long for TOML (see [`name_the_fields_range`]).
 const TOO_LONG_INTEGER_DETAIL: &str =
     "a larger number is written as a decimal (1e20), then checked against the field's own range";
@@ -418,12 +442,10 @@ pub(crate) fn convert_toml_error(ctx: &SourceContext, err: &toml::de::Error) -> 
             .line(line)
             .allowed("of 64-bit floating-point numbers, magnitudes up to about 1.8e308")
             .detail(TOO_LARGE_FLOAT_DETAIL);
-        // An element of an array: the key written first on its line names the field.
+        // An element of an array, on the key's line or on a later line of a multi-line
+        // array: the key of the array that holds it names the field.
         let path = path.or_else(|| {
-            let start = span.as_ref()?.start;
-            let line_start = ctx.text[..start].rfind('\n').map_or(0, |i| i + 1);
-            let key_offset = line_start
-                + (ctx.text[line_start..].len() - ctx.text[line_start..].trim_start().len());
+            let key_offset = array_key_offset(&ctx.text, span.as_ref()?.start)?;
             path_at_offset(&ctx.text, key_offset)
         });
         if let Some(p) = path {
@@ -571,6 +593,22 @@ mod tests {
             None
         );
         assert_eq!(first_unknown_key(text, "segments.nope", &[]), None);
+    }
+
+    /// An element on the key's line, on a later line of a multi-line array and inside a
+    /// nested array finds the outermost array's key; a plain value finds none.
+    #[test]
+    fn an_array_element_finds_its_key() {
+        let text = "a = 1\n[t]\nr = [1,\n  [2, 3],\n  4,\n]\ns = [5]\n";
+        let key_at = |value: &str| {
+            let offset = text.find(value).unwrap();
+            array_key_offset(text, offset).map(|k| &text[k..k + 1])
+        };
+        assert_eq!(key_at("1,"), Some("r"));
+        assert_eq!(key_at("3]"), Some("r"));
+        assert_eq!(key_at("4,"), Some("r"));
+        assert_eq!(key_at("5]"), Some("s"));
+        assert_eq!(key_at("1\n"), None);
     }
 
     #[test]
