@@ -1028,12 +1028,14 @@ fn dense_interior_point_reaches_the_same_optima() {
 // ---------------------------------------------------------------------------------------
 // The steering rule when full linearised feasibility is within reach.
 
-/// min 50 (x² + y²) s.t. x + y = 1 from the origin. The trust region admits a step onto the
-/// line, so the best linearised infeasibility is 0. The first penalty step, at ν = 10,
-/// reaches (0.1, 0.1): 20 % of the way. N&W's rule as written demands all of it and raises
-/// ν; the fraction rule (ε₁ = 0.1 of the best decrease) keeps ν = 10. Both converge to
-/// (0.5, 0.5).
-struct SteepLine;
+/// min w (x² + y²) s.t. x + y = 1 from the origin (w = `weight`). The trust region admits a
+/// step onto the line, so the best linearised infeasibility is 0. With w = 50 the first
+/// penalty step, at ν = 10, reaches (0.1, 0.1): 20 % of the way. N&W's rule as written
+/// demands all of it and raises ν; the fraction rule (ε₁ = 0.1 of the best decrease) keeps
+/// ν = 10. Both converge to (0.5, 0.5).
+struct SteepLine {
+    weight: f64,
+}
 
 impl Nlp for SteepLine {
     fn dims(&self) -> NlpDims {
@@ -1049,11 +1051,13 @@ impl Nlp for SteepLine {
         level: EvalLevel,
         out: &mut NlpEval,
     ) -> Result<(), EvaluationError> {
-        out.objective = 50.0 * (x[0] * x[0] + x[1] * x[1]);
+        let w = self.weight;
+        out.objective = w * (x[0] * x[0] + x[1] * x[1]);
         out.c_eq[0] = x[0] + x[1] - 1.0;
         if level == EvalLevel::ValuesAndDerivatives {
-            out.gradient.copy_from_slice(&[100.0 * x[0], 100.0 * x[1]]);
-            out.hessian.copy_from_slice(&[100.0, 0.0, 0.0, 100.0]);
+            out.gradient
+                .copy_from_slice(&[2.0 * w * x[0], 2.0 * w * x[1]]);
+            out.hessian.copy_from_slice(&[2.0 * w, 0.0, 0.0, 2.0 * w]);
             out.jac_eq.copy_from_slice(&[1.0, 1.0]);
         }
         Ok(())
@@ -1074,17 +1078,48 @@ fn the_fraction_steering_rule_keeps_the_penalty_when_feasibility_is_within_reach
             };
             SqpSolver::new(settings)
                 .expect("valid settings")
-                .solve(&mut SteepLine, &[0.0, 0.0])
+                .solve(&mut SteepLine { weight: 50.0 }, &[0.0, 0.0])
         };
         let (exact, fraction) = (solve(true), solve(false));
         report("steep line, exact steering", &exact);
         report("steep line, fraction steering", &fraction);
         assert_eq!(fraction.history[0].penalty, 10.0, "{method:?}");
         assert!(exact.history[0].penalty >= 100.0, "{method:?}");
+        // The fraction rule's first step removes 20 % ≥ ε₁ of the infeasibility: no
+        // feasibility QP. The exact rule needs it (and the re-solves at higher ν).
+        assert_eq!(fraction.history[0].qp_solves, 1, "{method:?}");
+        assert!(exact.history[0].qp_solves >= 3, "{method:?}");
         for r in [&exact, &fraction] {
             assert_eq!(r.stats.status, SqpStatus::Converged, "{method:?}");
             assert_abs_diff_eq!(r.x[0], 0.5, epsilon = 1e-6);
             assert_abs_diff_eq!(r.x[1], 0.5, epsilon = 1e-6);
         }
+    }
+}
+
+/// The fraction rule still measures the best achievable decrease when the first penalty step
+/// falls short of ε₁ of the infeasibility: with w = 500 the step at ν = 10 reaches 2 % of the
+/// way, so the feasibility QP runs and ν is raised (to 100, where the step reaches 20 %).
+#[test]
+fn the_fraction_steering_rule_raises_the_penalty_for_a_step_short_of_its_fraction() {
+    for method in [QpMethod::Clarabel, QpMethod::DenseInteriorPoint] {
+        let settings = SqpSettings {
+            exact_feasibility_steering: false,
+            qp: QpSettings {
+                method,
+                ..QpSettings::default()
+            },
+            ..SqpSettings::default()
+        };
+        let result = SqpSolver::new(settings)
+            .expect("valid settings")
+            .solve(&mut SteepLine { weight: 500.0 }, &[0.0, 0.0]);
+        report("steeper line, fraction steering", &result);
+        let first = &result.history[0];
+        assert!(first.qp_solves >= 3, "{method:?}: {}", first.qp_solves);
+        assert!(first.penalty >= 100.0, "{method:?}: {}", first.penalty);
+        assert_eq!(result.stats.status, SqpStatus::Converged, "{method:?}");
+        assert_abs_diff_eq!(result.x[0], 0.5, epsilon = 1e-6);
+        assert_abs_diff_eq!(result.x[1], 0.5, epsilon = 1e-6);
     }
 }

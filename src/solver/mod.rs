@@ -39,6 +39,9 @@
 //! alone) measures the best achievable m; ν is raised ×`penalty_increase` until the step
 //! reaches linearised feasibility when that is possible, or else achieves a fraction ε₁ of
 //! the best decrease; finally ν is raised so that `q_ν(0) − q_ν(d) ≥ ε₂ ν (m(0) − m(d))`.
+//! With the fraction rule alone (`exact_feasibility_steering` false), a step that already
+//! removes the fraction ε₁ of m(0) meets it for any best m ≥ 0, and the feasibility QP is
+//! skipped (it could change nothing).
 //! When even the feasibility QP cannot reduce m at an infeasible point the problem is
 //! declared locally [`SqpStatus::Infeasible`].
 //!
