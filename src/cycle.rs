@@ -610,6 +610,14 @@ pub fn period_setup(
             clinical_range_to_model(JointKind::Ankle, c.swing_ankle_range_deg, &clinical);
         joint_ranges[ankle][0] = joint_ranges[ankle][0].max(lo);
         joint_ranges[ankle][1] = joint_ranges[ankle][1].min(hi);
+        // The stance ankle's dorsiflexion bound (dorsiflexion is positive in the model too).
+        let stance_ankle = crate::mpc::law::joint_index(JointKind::Ankle, lead);
+        let dorsiflexion = clinical_deg_to_model(
+            JointKind::Ankle,
+            c.stance_ankle_dorsiflexion_max_deg,
+            &clinical,
+        );
+        joint_ranges[stance_ankle][1] = joint_ranges[stance_ankle][1].min(dorsiflexion);
     }
     PeriodSetup {
         kind,

@@ -456,12 +456,14 @@ fn the_lead_toe_off_posture_is_the_loading_response() {
 }
 
 /// The swing-leg bounds tighten the swing knee's and ankle's ranges in single support only,
-/// inside the normal ranges, in the model's convention (knee flexion negative).
+/// inside the normal ranges, in the model's convention (knee flexion negative); the stance
+/// ankle's dorsiflexion bound tightens the stance ankle's upper end only.
 #[test]
-fn swing_bounds_tighten_the_swing_legs_ranges() {
+fn single_support_bounds_tighten_the_swing_and_stance_ranges() {
     let mut config = MpcConfig::default_preset();
     config.constraints.swing_knee_flexion_max_deg = 70.0;
     config.constraints.swing_ankle_range_deg = [-25.0, 10.0];
+    config.constraints.stance_ankle_dorsiflexion_max_deg = 15.0;
     let prepared = prepared("subject2", config.clone());
     let default: [[f64; 2]; 6] =
         std::array::from_fn(|j| prepared.plant.actuation.joint(j).normal_range_rad);
@@ -491,6 +493,9 @@ fn swing_bounds_tighten_the_swing_legs_ranges() {
         single.joint_ranges[knee_l], default[knee_l],
         "the stance knee keeps its range"
     );
+    let ankle_l = joint_index(JointKind::Ankle, Side::Left);
+    assert_eq!(single.joint_ranges[ankle_l][0], default[ankle_l][0]);
+    assert!((single.joint_ranges[ankle_l][1] - 15f64.to_radians()).abs() < 1e-12);
     assert_eq!(
         double.joint_ranges, default,
         "double support keeps the normal ranges"

@@ -250,6 +250,10 @@ fn any_ankle_angle() -> [f64; 2] {
     [-90.0, 90.0]
 }
 
+fn any_dorsiflexion() -> f64 {
+    90.0
+}
+
 fn recovery_iterations() -> usize {
     40
 }
@@ -541,6 +545,14 @@ pub struct ConstraintSettings {
     /// neutral by mid swing (Perry & Burnfield 2010).
     #[serde(default = "any_ankle_angle")]
     pub swing_ankle_range_deg: [f64; 2],
+    /// Single support: the stance ankle's largest dorsiflexion (clinical degrees), a soft row
+    /// like the normal ranges; 90 leaves the normal range (29.8°) alone. In normal gait the
+    /// stance ankle dorsiflexes to about 10° in terminal stance, where the heel rises (Perry &
+    /// Burnfield 2010, ch. 4; Winter 2009): without a bound a plan may keep the stance heel
+    /// down to the heel strike, the ankle on its passive limit at 30° and the body dropping
+    /// over the flat foot (docs/mpc.md).
+    #[serde(default = "any_dorsiflexion")]
+    pub stance_ankle_dorsiflexion_max_deg: f64,
     /// Largest speed of the swing heel (each of forward and downward) at heel strike (m/s).
     /// Default 1.0, chosen by measurement: with 5.0 (no bound in effect) hard landings made the
     /// compliant heel bounce and the trailing foot lift at once; the six 5-stride runs
@@ -803,6 +815,7 @@ impl MpcConfig {
                 soft_toe_down_height: false,
                 swing_knee_flexion_max_deg: 0.0,
                 swing_ankle_range_deg: any_ankle_angle(),
+                stance_ankle_dorsiflexion_max_deg: any_dorsiflexion(),
                 heel_strike_speed_mps: 1.0,
                 swing_knee_rate_at_heel_strike_radps: 0.0,
                 heel_strike_depth_m: 0.004,
@@ -1012,7 +1025,7 @@ impl MpcConfig {
     /// [`MpcConfig::validate`] checks them. Two lower bounds depend on the configuration's own
     /// `mpc.internal_step_s`.
     #[rustfmt::skip]
-    fn decimal_ranges(&self) -> [(&'static str, f64, f64, f64, &'static str); 57] {
+    fn decimal_ranges(&self) -> [(&'static str, f64, f64, f64, &'static str); 58] {
         let (m, p, c) = (&self.mpc, &self.pd, &self.constraints);
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
         [
@@ -1075,6 +1088,7 @@ impl MpcConfig {
             ("constraints.swing_knee_flexion_max_deg", c.swing_knee_flexion_max_deg, 0.0, 140.0, "deg"),
             ("constraints.swing_ankle_range_deg[0]", c.swing_ankle_range_deg[0], -90.0, 90.0, "deg"),
             ("constraints.swing_ankle_range_deg[1]", c.swing_ankle_range_deg[1], -90.0, 90.0, "deg"),
+            ("constraints.stance_ankle_dorsiflexion_max_deg", c.stance_ankle_dorsiflexion_max_deg, -40.0, 90.0, "deg"),
         ]
     }
 
