@@ -417,22 +417,30 @@ impl Nlp for ImpossibleEquality {
     }
 }
 
+/// Under both steering rules (the fraction rule skips the feasibility QP only when the
+/// penalty step has already made progress, so the infeasibility stop still comes).
 #[test]
 fn infeasible_constraint_set_is_reported() {
-    let mut s = solver();
-    let r = s.solve(&mut DiscAndHalfPlane, &[0.0, 0.5]);
-    report("disc and half-plane", &r);
-    assert_eq!(r.stats.status, SqpStatus::Infeasible);
-    assert!(r.stats.constraint_violation > 1.0);
-    assert!(r.x.iter().all(|v| v.is_finite()));
-    // The minimiser of the l1 infeasibility is (1, 0) (violation 2 of the half-plane).
-    assert_abs_diff_eq!(r.x[0], 1.0, epsilon = 1e-3);
-    assert_abs_diff_eq!(r.x[1], 0.0, epsilon = 1e-3);
+    for exact in [true, false] {
+        let settings = SqpSettings {
+            exact_feasibility_steering: exact,
+            ..SqpSettings::default()
+        };
+        let mut s = SqpSolver::new(settings).expect("valid settings");
+        let r = s.solve(&mut DiscAndHalfPlane, &[0.0, 0.5]);
+        report("disc and half-plane", &r);
+        assert_eq!(r.stats.status, SqpStatus::Infeasible, "exact {exact}");
+        assert!(r.stats.constraint_violation > 1.0);
+        assert!(r.x.iter().all(|v| v.is_finite()));
+        // The minimiser of the l1 infeasibility is (1, 0) (violation 2 of the half-plane).
+        assert_abs_diff_eq!(r.x[0], 1.0, epsilon = 1e-3);
+        assert_abs_diff_eq!(r.x[1], 0.0, epsilon = 1e-3);
 
-    let r = s.solve(&mut ImpossibleEquality, &[1.0]);
-    report("x² + 1 = 0", &r);
-    assert_eq!(r.stats.status, SqpStatus::Infeasible);
-    assert_abs_diff_eq!(r.x[0], 0.0, epsilon = 1e-3);
+        let r = s.solve(&mut ImpossibleEquality, &[1.0]);
+        report("x² + 1 = 0", &r);
+        assert_eq!(r.stats.status, SqpStatus::Infeasible, "exact {exact}");
+        assert_abs_diff_eq!(r.x[0], 0.0, epsilon = 1e-3);
+    }
 }
 
 // ---------------------------------------------------------------------------------------

@@ -550,7 +550,8 @@ pub struct ConstraintSettings {
     /// stance ankle dorsiflexes to about 10° in terminal stance, where the heel rises (Perry &
     /// Burnfield 2010, ch. 4; Winter 2009): without a bound a plan may keep the stance heel
     /// down to the heel strike, the ankle on its passive limit at 30° and the body dropping
-    /// over the flat foot (docs/mpc.md).
+    /// over the flat foot (docs/mpc.md). Like the normal ranges, it acts only with
+    /// `joint_limits`.
     #[serde(default = "any_dorsiflexion")]
     pub stance_ankle_dorsiflexion_max_deg: f64,
     /// Largest speed of the swing heel (each of forward and downward) at heel strike (m/s).

@@ -40,8 +40,9 @@
 //! reaches linearised feasibility when that is possible, or else achieves a fraction ε₁ of
 //! the best decrease; finally ν is raised so that `q_ν(0) − q_ν(d) ≥ ε₂ ν (m(0) − m(d))`.
 //! With the fraction rule alone (`exact_feasibility_steering` false), a step that already
-//! removes the fraction ε₁ of m(0) meets it for any best m ≥ 0, and the feasibility QP is
-//! skipped (it could change nothing).
+//! removes the fraction ε₁ of m(0), and more than the local-infeasibility threshold below,
+//! meets the rule for any best m ≥ 0 and shows the point is not locally infeasible: the
+//! feasibility QP is skipped.
 //! When even the feasibility QP cannot reduce m at an infeasible point the problem is
 //! declared locally [`SqpStatus::Infeasible`].
 //!

@@ -894,10 +894,14 @@ impl SqpSolver {
         let mut m_step = linearized_infeasibility(&w.current, n, &w.step);
 
         // A step that already removes the fraction ε₁ of the current linearised
-        // infeasibility meets the steering test for any best achievable m ≥ 0, and has
-        // shown that the point is not locally infeasible: the feasibility QP could not
-        // change the outcome unless the exact test (m(d) ≤ zero) is asked for.
-        let steering_met = !s.exact_feasibility_steering && m0 - m_step >= s.steering_fraction * m0;
+        // infeasibility meets the fraction rule's steering test for any best achievable
+        // m ≥ 0; if its decrease is also above the local-infeasibility threshold, the best
+        // step's (at least as large) is too. Then the feasibility QP cannot change the
+        // outcome, and it is skipped (not under the exact rule, which tests m(d) ≤ zero).
+        let first_decrease = m0 - m_step;
+        let steering_met = !s.exact_feasibility_steering
+            && first_decrease >= s.steering_fraction * m0
+            && first_decrease > s.tol_infeasibility * radius.min(1.0) * m0.max(1.0);
         if has_constraints && m_step > zero && !steering_met {
             // The best linearised feasibility achievable in the trust region.
             let info = qp.solve_feasibility_within(remaining);

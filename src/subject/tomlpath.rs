@@ -197,10 +197,12 @@ fn quoted_name(message: &str) -> Option<&str> {
     Some(&message[start..start + len])
 }
 
-/// The offset of the key of the outermost array that holds `offset` (an element's), found
-/// by walking back over brackets to the `=` before the array's opening `[`; `None` outside
-/// an array. Brackets inside comments or strings between the two can mislead it (then the
-/// error names no field, or another one on an earlier line).
+/// The offset of the last character of the key of the outermost array that holds `offset`
+/// (an element's), found by walking back over brackets to the `=` before the array's opening
+/// `[`: the key written just before that `=` (the last part of a dotted key, which
+/// [`path_at_offset`] completes; not the first part, which would name its parent table);
+/// `None` outside an array. Unbalanced brackets inside comments or strings between the two
+/// can mislead it (then the error names no field, or one on an earlier line).
 fn array_key_offset(text: &str, offset: usize) -> Option<usize> {
     let before = text.get(..offset)?;
     let mut depth = 0usize;
@@ -211,9 +213,9 @@ fn array_key_offset(text: &str, offset: usize) -> Option<usize> {
             '[' if depth == 0 => inside = true,
             '[' => depth -= 1,
             '=' if depth == 0 && inside => {
-                let line_start = before[..i].rfind('\n').map_or(0, |n| n + 1);
-                let line = &before[line_start..i];
-                return Some(line_start + (line.len() - line.trim_start().len()));
+                let key = before[..i].trim_end();
+                let last = key.chars().next_back()?;
+                return Some(key.len() - last.len_utf8());
             }
             _ => {}
         }
@@ -596,7 +598,9 @@ mod tests {
     }
 
     /// An element on the key's line, on a later line of a multi-line array and inside a
-    /// nested array finds the outermost array's key; a plain value finds none.
+    /// nested array finds the outermost array's key; a plain value finds none. The path
+    /// named is the whole key's: a dotted key at the root and an array in an inline table
+    /// name the array, not their parent tables.
     #[test]
     fn an_array_element_finds_its_key() {
         let text = "a = 1\n[t]\nr = [1,\n  [2, 3],\n  4,\n]\ns = [5]\n";
@@ -609,6 +613,16 @@ mod tests {
         assert_eq!(key_at("4,"), Some("r"));
         assert_eq!(key_at("5]"), Some("s"));
         assert_eq!(key_at("1\n"), None);
+        let path_of = |text: &str, value: &str| {
+            let offset = text.find(value).unwrap();
+            path_at_offset(text, array_key_offset(text, offset)?)
+        };
+        let dotted = "c.range = [\n  -30,\n  7,\n]\n";
+        assert_eq!(path_of(dotted, "7,").as_deref(), Some("c.range"));
+        let inline = "[costs]\nss = { w = [1, 7] }\n";
+        assert_eq!(path_of(inline, "7]").as_deref(), Some("costs.ss.w"));
+        let quoted = "[t]\n\"é r\" = [\n  7,\n]\n";
+        assert_eq!(path_of(quoted, "7,").as_deref(), Some("t.é r"));
     }
 
     #[test]
