@@ -15,6 +15,20 @@ fn solver() -> SqpSolver {
     SqpSolver::new(SqpSettings::default()).expect("default settings are valid")
 }
 
+/// A solver with the default settings but N&W's exact steering rule on or off (the fraction
+/// rule) and the given QP method.
+fn steering_solver(exact: bool, method: QpMethod) -> SqpSolver {
+    let settings = SqpSettings {
+        exact_feasibility_steering: exact,
+        qp: QpSettings {
+            method,
+            ..QpSettings::default()
+        },
+        ..SqpSettings::default()
+    };
+    SqpSolver::new(settings).expect("valid settings")
+}
+
 fn report(name: &str, r: &SqpResult) {
     eprintln!(
         "{name}: status {:?}, {} SQP iterations, {} QP solves, {} QP iterations, f = {:.10}, \
@@ -422,11 +436,7 @@ impl Nlp for ImpossibleEquality {
 #[test]
 fn infeasible_constraint_set_is_reported() {
     for exact in [true, false] {
-        let settings = SqpSettings {
-            exact_feasibility_steering: exact,
-            ..SqpSettings::default()
-        };
-        let mut s = SqpSolver::new(settings).expect("valid settings");
+        let mut s = steering_solver(exact, QpSettings::default().method);
         let r = s.solve(&mut DiscAndHalfPlane, &[0.0, 0.5]);
         report("disc and half-plane", &r);
         assert_eq!(r.stats.status, SqpStatus::Infeasible, "exact {exact}");
@@ -1076,17 +1086,7 @@ impl Nlp for SteepLine {
 fn the_fraction_steering_rule_keeps_the_penalty_when_feasibility_is_within_reach() {
     for method in [QpMethod::Clarabel, QpMethod::DenseInteriorPoint] {
         let solve = |exact: bool| {
-            let settings = SqpSettings {
-                exact_feasibility_steering: exact,
-                qp: QpSettings {
-                    method,
-                    ..QpSettings::default()
-                },
-                ..SqpSettings::default()
-            };
-            SqpSolver::new(settings)
-                .expect("valid settings")
-                .solve(&mut SteepLine { weight: 50.0 }, &[0.0, 0.0])
+            steering_solver(exact, method).solve(&mut SteepLine { weight: 50.0 }, &[0.0, 0.0])
         };
         let (exact, fraction) = (solve(true), solve(false));
         report("steep line, exact steering", &exact);
@@ -1111,17 +1111,8 @@ fn the_fraction_steering_rule_keeps_the_penalty_when_feasibility_is_within_reach
 #[test]
 fn the_fraction_steering_rule_raises_the_penalty_for_a_step_short_of_its_fraction() {
     for method in [QpMethod::Clarabel, QpMethod::DenseInteriorPoint] {
-        let settings = SqpSettings {
-            exact_feasibility_steering: false,
-            qp: QpSettings {
-                method,
-                ..QpSettings::default()
-            },
-            ..SqpSettings::default()
-        };
-        let result = SqpSolver::new(settings)
-            .expect("valid settings")
-            .solve(&mut SteepLine { weight: 500.0 }, &[0.0, 0.0]);
+        let result =
+            steering_solver(false, method).solve(&mut SteepLine { weight: 500.0 }, &[0.0, 0.0]);
         report("steeper line, fraction steering", &result);
         let first = &result.history[0];
         assert!(first.qp_solves >= 3, "{method:?}: {}", first.qp_solves);
