@@ -25,8 +25,8 @@
 use crate::cycle::{self, CycleSettings};
 use crate::evaluation::GaitEvent;
 use crate::mpc::{
-    BasisKind, MpcConfig, PeriodEnd, PeriodKind, PlanDiagnostics, StepStats, ToeOffRule,
-    VelocityReference,
+    BasisKind, MpcConfig, PeriodEnd, PeriodKind, PeriodResult, PlanDiagnostics, StepStats,
+    ToeOffRule, VelocityReference,
 };
 use crate::plant::{PlantSample, PlantState};
 use crate::run::{self, Inputs, Prepared};
@@ -611,27 +611,8 @@ pub fn run_case(case: &Case) -> CaseOutcome {
             let target = p.targets.step_length_m;
             let heel_strike = matches!(period.end, PeriodEnd::Event { .. });
             let swing_foot = crate::contact::foot_of_point(swing);
-            // Contacts of the swing foot after it left the ground and before the end.
-            let mut left_ground = false;
-            let mut early_contact = false;
-            let mut early_contact_after_s = None;
-            let end_time = match period.end {
-                PeriodEnd::Event { time, .. } => time,
-                _ => f64::INFINITY,
-            };
-            for e in &period.contact_events {
-                if crate::contact::foot_of_point(e.point) != swing_foot {
-                    continue;
-                }
-                if !e.touchdown {
-                    left_ground = true;
-                } else if left_ground && e.t < end_time - 1e-9 {
-                    if !early_contact {
-                        early_contact_after_s = Some(e.t - period.start_s);
-                    }
-                    early_contact = true;
-                }
-            }
+            let early_contact_after_s = first_early_touchdown(period, swing_foot);
+            let early_contact = early_contact_after_s.is_some();
             let step_error_pct = 100.0 * (step - target) / target;
             SingleSupportOutcome {
                 heel_strike,
@@ -650,7 +631,7 @@ pub fn run_case(case: &Case) -> CaseOutcome {
     // else over its first period.
     let periods = &outcome.result.periods;
     let (compared_span, compared_angles) = match (case.settings.periods, periods.get(3)) {
-        (None, Some(fourth)) => (
+        (None, Some(fourth)) if matches!(fourth.end, PeriodEnd::Event { .. }) => (
             "first_stride",
             period_joint_angles(
                 &outcome.result.samples,
@@ -1163,7 +1144,7 @@ fn outcomes_by_case(outcomes: &[CaseOutcome]) -> (Vec<String>, Vec<Vec<&CaseOutc
 }
 
 /// The strides study's outcome at a glance: per case (one colour each), the strides it
-/// completed under each input (x: the input's number, 0 the given input; the cases sit side by
+/// completed under each input (x: the input's number, 0 the given input unless `--offsets` moved it; the cases sit side by
 /// side around it). `plots/strides_completed.png` and `.svg`.
 fn strides_plot(plots: &Path, outcomes: &[CaseOutcome]) -> Result<(), crate::plots::PlotError> {
     let mut cases: Vec<String> = Vec::new();
@@ -1180,6 +1161,13 @@ fn strides_plot(plots: &Path, outcomes: &[CaseOutcome]) -> Result<(), crate::plo
             (input, o.strides_completed() as f64),
         );
     }
+    // Input 0 is the given input unless `--offsets` moved it.
+    let given_input_first = outcomes.iter().any(|o| {
+        o.parameter("input") == Some("0")
+            && o.parameter("upward_velocity_offset_mps")
+                .and_then(|v| v.parse::<f64>().ok())
+                == Some(0.0)
+    });
     // Side by side within ±0.25 of the input's number.
     let count = cases.len().max(1) as f64;
     for (index, group) in points.iter_mut().enumerate() {
@@ -1196,11 +1184,33 @@ fn strides_plot(plots: &Path, outcomes: &[CaseOutcome]) -> Result<(), crate::plo
         &groups,
         0,
         (crate::plots::Axis::Index, crate::plots::Axis::Index),
-        "input (0 = as given; the offsets are in the detail)",
+        if given_input_first {
+            "input (0 = as given; the offsets are in summary.md)"
+        } else {
+            "input (its upward-velocity offset is in summary.md)"
+        },
         &format!("strides completed of {STRIDE_STUDY_STRIDES}"),
         "Strides completed before a fall or stumble, by case and input",
     )?;
     Ok(())
+}
+
+/// The time after the period's start (s) of the swing foot's first touchdown before the
+/// period's event, if any. A single support starts with the swing foot off the ground (at
+/// toe-off, or from a Table 4.1 state with the swing toe lifted), so any touchdown before the
+/// heel strike is a scuff or a trip, even one the foot lifts off from again. The period's
+/// end (its heel strike, or a stumble's touchdown) is not early.
+fn first_early_touchdown(period: &PeriodResult, swing_foot: usize) -> Option<f64> {
+    let end_time = period.end.time();
+    period
+        .contact_events
+        .iter()
+        .find(|e| {
+            crate::contact::foot_of_point(e.point) == swing_foot
+                && e.touchdown
+                && e.t < end_time - 1e-9
+        })
+        .map(|e| e.t - period.start_s)
 }
 
 /// A case's legend entry: its name, and for the strides study its subject, condition and
@@ -1524,7 +1534,13 @@ fn strides_text(outcomes: &[CaseOutcome]) -> String {
     }
     if !totals.is_empty() {
         let mean = totals.iter().sum::<usize>() as f64 / totals.len() as f64;
-        let _ = writeln!(out, "mean over the inputs: {mean:.2} strides");
+        let cases_per_input = outcomes.len() as f64 / totals.len() as f64;
+        let _ = writeln!(
+            out,
+            "mean over the inputs: {mean:.2} of {:.0} strides ({:.2} per case)",
+            STRIDE_STUDY_STRIDES as f64 * cases_per_input,
+            mean / cases_per_input
+        );
     }
     if inputs.len() > 1 {
         out.push_str(&stride_spread_text(outcomes));
@@ -1600,6 +1616,53 @@ mod tests {
         );
         let resolved = load("subject2", "afo-right", base).unwrap();
         assert_eq!(target, resolved.targets.upward_velocity_mps + 3e-6);
+    }
+
+    /// A single support's swing foot starts in the air: its first touchdown before the heel
+    /// strike is early even when it lifts off again (a scuff), the heel strike itself and
+    /// the stance foot's contacts are not.
+    #[test]
+    fn a_scuff_before_heel_strike_is_an_early_contact() {
+        let touch = |t: f64, point: usize, touchdown: bool| crate::plant::ContactEvent {
+            t,
+            point,
+            touchdown,
+        };
+        // Left stance (points 2, 3), right swing (points 0 heel, 1 toe), from 0.1 s.
+        let mut period = PeriodResult {
+            kind: PeriodKind::SingleSupport,
+            lead: crate::subject::Side::Left,
+            start_s: 0.1,
+            end: PeriodEnd::Event {
+                time: 0.5,
+                point: 0,
+            },
+            steps: Vec::new(),
+            contact_events: vec![touch(0.3, 2, false), touch(0.5, 0, true)],
+            start_state: [0.0; 2 * crate::model::NQ],
+            end_state: [0.0; 2 * crate::model::NQ],
+            first_plan: None,
+            mpc_joints: Vec::new(),
+        };
+        let swing = crate::contact::foot_of_point(0);
+        assert_eq!(first_early_touchdown(&period, swing), None);
+        // The swing toe scuffs at 0.2 s and lifts off at 0.202 s.
+        period.contact_events = vec![
+            touch(0.2, 1, true),
+            touch(0.202, 1, false),
+            touch(0.3, 2, false),
+            touch(0.5, 0, true),
+        ];
+        let after = first_early_touchdown(&period, swing).expect("an early contact");
+        assert!((after - 0.1).abs() < 1e-12, "{after}");
+        // A stumble's touchdown ends the period and is not early either.
+        period.end = PeriodEnd::Fell {
+            time: 0.5,
+            reason: "stumble".into(),
+            touchdown: Some(0),
+        };
+        period.contact_events = vec![touch(0.5, 0, true)];
+        assert_eq!(first_early_touchdown(&period, swing), None);
     }
 
     /// The first period's angles come from its own samples only: a later period's samples
