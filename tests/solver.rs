@@ -1122,3 +1122,90 @@ fn the_fraction_steering_rule_raises_the_penalty_for_a_step_short_of_its_fractio
         assert_abs_diff_eq!(result.x[1], 0.5, epsilon = 1e-6);
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// The stall test: min x² s.t. x = 10 from x = 0, the trust radius held at `radius`, so each
+// iteration removes at most `radius` of the violation.
+
+struct FarEquality;
+
+impl Nlp for FarEquality {
+    fn dims(&self) -> NlpDims {
+        NlpDims::new(1, 1, 0)
+    }
+    fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        lower.fill(f64::NEG_INFINITY);
+        upper.fill(f64::INFINITY);
+    }
+    fn evaluate(
+        &mut self,
+        x: &[f64],
+        level: EvalLevel,
+        out: &mut NlpEval,
+    ) -> Result<(), EvaluationError> {
+        out.objective = x[0] * x[0];
+        out.c_eq[0] = x[0] - 10.0;
+        if level == EvalLevel::ValuesAndDerivatives {
+            out.gradient[0] = 2.0 * x[0];
+            out.hessian[0] = 2.0;
+            out.jac_eq[0] = 1.0;
+        }
+        Ok(())
+    }
+}
+
+fn far_equality(radius: f64, stall_iterations: usize, max_iterations: usize) -> SqpResult {
+    let settings = SqpSettings {
+        trust_radius_initial: radius,
+        trust_radius_max: radius,
+        stall_iterations,
+        max_iterations,
+        ..SqpSettings::default()
+    };
+    let mut solver = SqpSolver::new(settings).expect("valid settings");
+    solver.solve(&mut FarEquality, &[0.0])
+}
+
+#[test]
+fn an_infeasible_crawl_stops_as_stalled() {
+    // 1e-3 per iteration: 0.5 % of the violation in 50 iterations.
+    let crawl = far_equality(1e-3, 50, 400);
+    report("crawl", &crawl);
+    assert_eq!(crawl.stats.status, SqpStatus::Stalled);
+    assert_eq!(crawl.stats.iterations, 50);
+    assert_abs_diff_eq!(
+        crawl.history[49].constraint_violation,
+        9.951,
+        epsilon = 1e-6
+    );
+    // Off, the same crawl runs to its cap.
+    let capped = far_equality(1e-3, 0, 400);
+    assert_eq!(capped.stats.status, SqpStatus::MaxIterations);
+    assert_eq!(capped.stats.iterations, 400);
+    // 0.05 per iteration: a quarter of the violation in 50 iterations, more than 5 %, so the
+    // same test lets it walk the whole way.
+    let steady = far_equality(0.05, 50, 400);
+    report("steady", &steady);
+    assert_eq!(steady.stats.status, SqpStatus::Converged);
+    assert_abs_diff_eq!(steady.x[0], 10.0, epsilon = 1e-6);
+    // And a problem that converges at once is untouched.
+    let free = far_equality(100.0, 50, 400);
+    assert_eq!(free.stats.status, SqpStatus::Converged);
+    assert!(free.stats.iterations < 10);
+}
+
+#[test]
+fn stall_settings_are_validated() {
+    for fraction in [0.0, 1.0, f64::NAN] {
+        let settings = SqpSettings {
+            stall_fraction: fraction,
+            ..SqpSettings::default()
+        };
+        assert!(SqpSolver::new(settings).is_err(), "fraction {fraction}");
+    }
+    let settings = SqpSettings {
+        stall_violation: 0.0,
+        ..SqpSettings::default()
+    };
+    assert!(SqpSolver::new(settings).is_err());
+}

@@ -118,6 +118,12 @@ pub struct MpcSettings {
     pub first_step_iterations: usize,
     /// SQP iteration cap at later steps.
     pub step_iterations: usize,
+    /// A solve stops (status `Stalled`) once its plan has stayed above the usable violation
+    /// (1e-3; only plans within it are applied) for this many iterations while the violation
+    /// fell by less than 5 % (`solver::SqpSettings::stall_iterations`): such a solve would
+    /// end unapplied at its iteration cap. 0 = off, the default.
+    #[serde(default)]
+    pub stall_iterations: usize,
     /// Wall-time cap of one MPC step's solve (s); the first step of a period gets four times
     /// as much. A safety net only: a cap that binds makes the result depend on the machine's
     /// speed, so the iteration caps decide, and the default is the largest value allowed,
@@ -733,6 +739,7 @@ impl MpcConfig {
                 min_horizon_s: 0.04,
                 first_step_iterations: 300,
                 step_iterations: 8,
+                stall_iterations: 0,
                 step_wall_time_s: 600.0,
                 apply_improving_plans: false,
                 recovery_iterations: 40,
@@ -1101,6 +1108,7 @@ impl MpcConfig {
             ("mpc.basis_functions", m.basis_functions),
             ("mpc.first_step_iterations", m.first_step_iterations),
             ("mpc.step_iterations", m.step_iterations),
+            ("mpc.stall_iterations", m.stall_iterations),
             ("mpc.recovery_iterations", m.recovery_iterations),
             ("mpc.recovery_solves", m.recovery_solves),
             ("constraints.path_node_stride", c.path_node_stride),
@@ -1355,10 +1363,11 @@ fn schema_problems(
 /// The configuration's whole-number fields and their allowed ranges, checked by
 /// [`MpcConfig::validate`] (which panics on a field missing here: every config test would
 /// fail) and named when a value is negative or too large for TOML.
-const WHOLE_NUMBER_RANGES: [(&str, usize, usize); 7] = [
+const WHOLE_NUMBER_RANGES: [(&str, usize, usize); 8] = [
     ("mpc.basis_functions", 4, 40),
     ("mpc.first_step_iterations", 1, 1000),
     ("mpc.step_iterations", 1, 1000),
+    ("mpc.stall_iterations", 0, 1000),
     ("mpc.recovery_iterations", 0, 1000),
     ("mpc.recovery_solves", 0, 100),
     ("constraints.path_node_stride", 1, 50),

@@ -269,6 +269,8 @@ fn sqp_settings(config: &MpcConfig, iterations: usize) -> SqpSettings {
         tol_constraint: 1e-5,
         acceptable_kkt: 1e-2,
         tol_objective_stall: 1e-3,
+        stall_iterations: config.mpc.stall_iterations,
+        stall_violation: USABLE_VIOLATION,
         trust_radius_min: config.mpc.trust_radius_min,
         exact_feasibility_steering: config.mpc.exact_feasibility_steering,
         qp: QpSettings {

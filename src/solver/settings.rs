@@ -141,6 +141,19 @@ pub struct SqpSettings {
     /// each decrease the objective by less than this fraction of 1 + |f| (the objective has
     /// stalled, as in a linearly converging tail); 0 disables the test. Default 0.
     pub tol_objective_stall: f64,
+    /// Stop with [`SqpStatus::Stalled`](super::SqpStatus) when the iterates stay infeasible
+    /// without becoming much less so: the max-norm violation is above `stall_violation` and
+    /// more than (1 − `stall_fraction`) times what it was `stall_iterations` iterations
+    /// before. The l1 merit function then decreases by steps too short to matter (a crawl
+    /// at a tiny trust radius along a curved constraint), and the iteration cap would be
+    /// reached at about the same point; 0 disables the test. Default 0.
+    pub stall_iterations: usize,
+    /// The least relative decrease of the violation over `stall_iterations` iterations.
+    /// Default 0.05.
+    pub stall_fraction: f64,
+    /// The violation above which the stall test applies (units of the constraints).
+    /// Default 1e-3.
+    pub stall_violation: f64,
     /// Initial trust radius Δ₀ (scaled max-norm). Default 1.
     pub trust_radius_initial: f64,
     /// Largest trust radius. Default 1e3.
@@ -199,6 +212,9 @@ impl Default for SqpSettings {
             acceptable_kkt: 1e-3,
             acceptable_iterations: 0,
             tol_objective_stall: 0.0,
+            stall_iterations: 0,
+            stall_fraction: 0.05,
+            stall_violation: 1e-3,
             trust_radius_initial: 1.0,
             trust_radius_max: 1e3,
             trust_radius_min: 1e-10,
@@ -239,6 +255,16 @@ impl SqpSettings {
             pos(self.acceptable_kkt) && self.acceptable_kkt >= self.tol_kkt,
             "acceptable_kkt",
             "must be finite and ≥ tol_kkt",
+        )?;
+        check(
+            self.stall_fraction > 0.0 && self.stall_fraction < 1.0,
+            "stall_fraction",
+            "must be in (0, 1)",
+        )?;
+        check(
+            pos(self.stall_violation),
+            "stall_violation",
+            "must be finite and > 0",
         )?;
         check(
             pos(self.trust_radius_min),

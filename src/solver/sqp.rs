@@ -28,6 +28,9 @@ pub enum SqpStatus {
     /// predicts no decrease of the merit function at an infeasible or non-stationary point.
     /// This takes the place of a line-search failure in a line-search method.
     NoProgress,
+    /// The iterates stayed infeasible without becoming much less so over the last
+    /// `stall_iterations` iterations ([`SqpSettings::stall_iterations`]).
+    Stalled,
     /// The NLP could not be evaluated at the initial point, or every trial point failed to
     /// evaluate until the trust region collapsed.
     EvaluationFailed,
@@ -546,6 +549,15 @@ impl SqpSolver {
             }
             if stalled_run >= 2 && feasible {
                 break SqpStatus::AcceptableLevel;
+            }
+            if s.stall_iterations > 0
+                && k >= s.stall_iterations
+                && violation > s.stall_violation
+                && violation
+                    > (1.0 - s.stall_fraction)
+                        * result.history[k - s.stall_iterations].constraint_violation
+            {
+                break SqpStatus::Stalled;
             }
             if k >= s.max_iterations {
                 break SqpStatus::MaxIterations;
