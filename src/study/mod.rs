@@ -1195,22 +1195,34 @@ fn strides_plot(plots: &Path, outcomes: &[CaseOutcome]) -> Result<(), crate::plo
     Ok(())
 }
 
+/// How long after a single support's start a touchdown of the swing foot, before any lift-off
+/// of it, is taken as the start state's own contact (s): a Table 4.1 state has its swing toe
+/// at the ground with its contact off, and the plant registers it in its first steps (in the
+/// IC study within 0.1 ms, lifting off again within 7 ms; the scuffs it then finds last 12–19
+/// ms and come 50 ms and more after the start).
+const START_CONTACT_WINDOW_S: f64 = 0.002;
+
 /// The time after the period's start (s) of the swing foot's first touchdown before the
-/// period's event, if any. A single support starts with the swing foot off the ground (at
-/// toe-off, or from a Table 4.1 state with the swing toe lifted), so any touchdown before the
-/// heel strike is a scuff or a trip, even one the foot lifts off from again. The period's
-/// end (its heel strike, or a stumble's touchdown) is not early.
+/// period's event, if any: a scuff or a trip, even one the foot lifts off from again. A
+/// single support starts with the swing foot off the ground (at toe-off) or at it (a Table
+/// 4.1 state), so a touchdown counts once the foot has lifted off in the period or once
+/// [`START_CONTACT_WINDOW_S`] has passed. The period's end (its heel strike, or a stumble's
+/// touchdown) is not early.
 fn first_early_touchdown(period: &PeriodResult, swing_foot: usize) -> Option<f64> {
     let end_time = period.end.time();
-    period
-        .contact_events
-        .iter()
-        .find(|e| {
-            crate::contact::foot_of_point(e.point) == swing_foot
-                && e.touchdown
-                && e.t < end_time - 1e-9
-        })
-        .map(|e| e.t - period.start_s)
+    let mut lifted = false;
+    for e in &period.contact_events {
+        if crate::contact::foot_of_point(e.point) != swing_foot {
+            continue;
+        }
+        if !e.touchdown {
+            lifted = true;
+        } else if e.t < end_time - 1e-9 && (lifted || e.t > period.start_s + START_CONTACT_WINDOW_S)
+        {
+            return Some(e.t - period.start_s);
+        }
+    }
+    None
 }
 
 /// A case's legend entry: its name, and for the strides study its subject, condition and
@@ -1618,9 +1630,9 @@ mod tests {
         assert_eq!(target, resolved.targets.upward_velocity_mps + 3e-6);
     }
 
-    /// A single support's swing foot starts in the air: its first touchdown before the heel
-    /// strike is early even when it lifts off again (a scuff), the heel strike itself and
-    /// the stance foot's contacts are not.
+    /// A touchdown of the swing foot before the heel strike is early even when the foot lifts
+    /// off again (a scuff); the start state's own toe contact, the heel strike itself and the
+    /// stance foot's contacts are not.
     #[test]
     fn a_scuff_before_heel_strike_is_an_early_contact() {
         let touch = |t: f64, point: usize, touchdown: bool| crate::plant::ContactEvent {
@@ -1655,6 +1667,18 @@ mod tests {
         ];
         let after = first_early_touchdown(&period, swing).expect("an early contact");
         assert!((after - 0.1).abs() < 1e-12, "{after}");
+        // The start state's own contact (a Table 4.1 state's toe at the ground) is not a
+        // scuff; a touchdown after it has lifted off is.
+        period.contact_events = vec![touch(0.1001, 1, true), touch(0.5, 0, true)];
+        assert_eq!(first_early_touchdown(&period, swing), None);
+        period.contact_events = vec![
+            touch(0.1001, 1, true),
+            touch(0.15, 1, false),
+            touch(0.16, 1, true),
+            touch(0.5, 0, true),
+        ];
+        let after = first_early_touchdown(&period, swing).expect("an early contact");
+        assert!((after - 0.06).abs() < 1e-12, "{after}");
         // A stumble's touchdown ends the period and is not early either.
         period.end = PeriodEnd::Fell {
             time: 0.5,
