@@ -433,11 +433,24 @@ pub fn evaluate(prepared: &Prepared, result: CycleResult, wall_time_s: f64) -> O
             Some("no period was simulated".to_string()),
         ),
         Some((end, kind, lead)) => {
+            // Which stride, and how many of the period's and the run's solves gave a plan
+            // that was applied (a walk no plan drove is not the controller's fall).
+            let stride = (result.periods.len() - 1) / cycle::CYCLE.len() + 1;
+            let solves = |p: &crate::mpc::PeriodResult| p.steps.iter().filter(|s| !s.held).count();
+            let applied =
+                |p: &crate::mpc::PeriodResult| p.steps.iter().filter(|s| s.applied).count();
+            let last = result.periods.last().expect("a period");
+            let (run_applied, run_solves) = result
+                .periods
+                .iter()
+                .fold((0, 0), |(a, n), p| (a + applied(p), n + solves(p)));
             let what = format!(
-                "{} ({} {})",
+                "stride {stride}, {} ({} {}; plans applied: {} of {} solves in the period, {run_applied} of {run_solves} in the run)",
                 crate::mpc::period_label(kind, lead),
                 kind_name(kind),
-                lead.name()
+                lead.name(),
+                applied(last),
+                solves(last),
             );
             match end {
                 PeriodEnd::Event { .. } if result.completed => (RunStatus::Ok, None),
