@@ -587,6 +587,14 @@ fn study_rejects_bad_offsets_subjects_and_conditions_with_status_2() {
             vec!["study", "strides", "--offsets", "fast", "--out", &o],
             vec!["--offsets"],
         ),
+        (
+            vec!["study", "strides", "--offsets", "0,1e400", "--out", &o],
+            vec![
+                "--offsets",
+                "beyond the range of 64-bit floats",
+                "[-1e-3, 1e-3]",
+            ],
+        ),
         // `--subject` and `--condition` likewise: the strides study only, known names or
         // readable files.
         (
@@ -614,6 +622,19 @@ fn study_rejects_bad_offsets_subjects_and_conditions_with_status_2() {
         ),
     ] {
         assert_rejected_writing_nothing(&args, &needles, &out_dir);
+    }
+    std::fs::remove_dir_all(&tmp).unwrap();
+}
+
+/// `--strides` outside 1..=20, a negative count included, names the option and its range.
+#[test]
+fn simulate_strides_outside_their_range_are_rejected() {
+    let tmp = scratch("strides");
+    let out_dir = tmp.join("run");
+    let o = out_dir.to_string_lossy().into_owned();
+    for strides in ["0", "21", "-1"] {
+        let args = ["simulate", "--strides", strides, "--out", &o, "-q"];
+        assert_rejected_writing_nothing(&args, &["--strides", strides, "1..=20"], &out_dir);
     }
     std::fs::remove_dir_all(&tmp).unwrap();
 }

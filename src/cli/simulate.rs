@@ -19,7 +19,12 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Number of gait cycles (strides), 1 to 20.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=20))]
+    #[arg(
+        long,
+        default_value_t = 1,
+        allow_negative_numbers = true,
+        value_parser = clap::value_parser!(u32).range(1..=20)
+    )]
     pub strides: u32,
     /// Run folder (default: runs/SUBJECT-CONDITION, numbered when it exists).
     #[arg(long)]

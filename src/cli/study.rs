@@ -114,8 +114,13 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
                 ));
             }
             if let Some(bad) = list.iter().find(|o| !(o.is_finite() && o.abs() <= 1e-3)) {
+                let shown = if bad.is_infinite() {
+                    "a value beyond the range of 64-bit floats".to_string()
+                } else {
+                    bad.to_string()
+                };
                 return Err(CliError::Input(format!(
-                    "--offsets: {bad} is outside the allowed range [-1e-3, 1e-3] m/s"
+                    "--offsets: {shown} is outside the allowed range [-1e-3, 1e-3] m/s"
                 )));
             }
             list.clone()

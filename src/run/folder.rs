@@ -614,7 +614,8 @@ pub fn check_output_folder(
         std::process::id(),
         PROBES.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
     ));
-    std::fs::create_dir(&probe).map_err(|e| refuse(e.to_string()))?;
+    std::fs::create_dir(&probe)
+        .map_err(|e| refuse(format!("a test folder could not be created in it ({e})")))?;
     std::fs::remove_dir(&probe).map_err(io_error(&probe))?;
     Ok(())
 }
