@@ -1287,8 +1287,40 @@ fn check_schema(
         .into_iter()
         .min_by_key(|e| e.line.unwrap_or(usize::MAX))
     {
-        Some(first) => Err(first),
+        Some(first) => Err(with_string_choices(first, schema)),
         None => Ok(()),
+    }
+}
+
+/// A name field given another type (`qp_method = 3`): the names it takes, read from the
+/// error the preset gives for a name none of them can be, instead of "a string".
+fn with_string_choices(error: InputError, schema: &toml::Table) -> InputError {
+    let (InputErrorKind::WrongType, Some(field), Some("a string")) =
+        (error.kind, error.field.as_deref(), error.allowed.as_deref())
+    else {
+        return error;
+    };
+    let mut probe = schema.clone();
+    merge(&mut probe, nest(field, toml::Value::String("?".into())));
+    let text = toml::to_string(&probe).expect("a table serialises");
+    let choices = match toml::from_str::<MpcConfig>(&text) {
+        // serde: "unknown variant `?`, expected `a` or `b`" / "expected one of `a`, `b`, `c`".
+        Err(e) if e.message().starts_with("unknown variant") => {
+            e.message().split_once("expected").map(|(_, names)| {
+                let names = names.trim();
+                names
+                    .strip_prefix("one of")
+                    .unwrap_or(names)
+                    .trim()
+                    .to_string()
+            })
+        }
+        Err(_) => None,
+        Ok(_) => None,
+    };
+    match choices {
+        Some(names) => error.allowed(names),
+        None => error,
     }
 }
 

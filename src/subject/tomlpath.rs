@@ -242,7 +242,9 @@ const TOO_LARGE_FLOAT_DETAIL: &str = "a number beyond the range of 64-bit floati
 /// without an upper bound; digits written with `_` (the parser's value has none) or on a
 /// line without `=` (inside a multi-line array); or a second too-long integer further on,
 /// which the re-reading meets first. A decimal beyond the range of 64-bit floats (`1e400`)
-/// is read again as the largest decimal of its sign (`1e308`) in the same way. Without
+/// is read again as the largest decimal of its sign (`1e308`) in the same way, and a name
+/// field given another type (`sex = 7`) as the string `"?"`, whose unknown-name error lists
+/// the names the field takes. Without
 /// `retry`, `error` as it is: `parse` reads with `retry` false, so a file is read at most six
 /// times (once, then up to five re-readings).
 pub(crate) fn name_the_fields_range<T>(
@@ -257,6 +259,12 @@ pub(crate) fn name_the_fields_range<T>(
     let out_of_range = error.kind == InputErrorKind::OutOfRange;
     let too_long = out_of_range && error.detail.as_deref() == Some(TOO_LONG_INTEGER_DETAIL);
     let too_large = out_of_range && error.detail.as_deref() == Some(TOO_LARGE_FLOAT_DETAIL);
+    let names_wanted = error.kind == InputErrorKind::WrongType
+        && error.allowed.is_none()
+        && error
+            .detail
+            .as_deref()
+            .is_some_and(|d| d.contains("string or table"));
     let (Some(line), Some(digits), Some(field)) = (error.line, &error.value, &error.field) else {
         return error;
     };
@@ -277,6 +285,10 @@ pub(crate) fn name_the_fields_range<T>(
     } else if too_large {
         let sign = if digits.starts_with('-') { "-" } else { "" };
         vec![format!("{sign}1e308")]
+    } else if names_wanted {
+        // A name field given a number (`sex = 7`): a string no name can be makes the reader
+        // list the names.
+        vec![r#""?""#.to_string()]
     } else {
         return error;
     };
@@ -285,6 +297,17 @@ pub(crate) fn name_the_fields_range<T>(
             return error;
         };
         match parse(&retried) {
+            Err(field_error)
+                if names_wanted
+                    && field_error.kind == InputErrorKind::UnknownName
+                    && field_error.field.as_deref() == Some(&**field)
+                    && field_error.allowed.is_some() =>
+            {
+                return InputError {
+                    allowed: field_error.allowed,
+                    ..error
+                };
+            }
             Err(field_error)
                 if field_error.kind == InputErrorKind::OutOfRange
                     && field_error.field.as_deref() == Some(&**field)
