@@ -95,9 +95,18 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, CliError> {
             ),
             _ => format!("the targets and the acceptance bounds use '{used}'"),
         };
+        // A built-in subject's file is named by its repository path, which need not exist
+        // where gait runs.
+        let subject = &prepared.inputs.subject;
+        let who = if gaitmpc::subject::builtin_subject_names().contains(&subject.id.as_str())
+            && !std::path::Path::new(&subject.file).exists()
+        {
+            format!("the built-in subject {} ({})", subject.id, subject.file)
+        } else {
+            subject.file.clone()
+        };
         eprintln!(
-            "note: {} has no measured gait '{asked}' (the condition's measured_gait; its records: {}); {targets}",
-            prepared.inputs.subject.file,
+            "note: {who} has no measured gait '{asked}' (the condition's measured_gait; its records: {}); {targets}",
             if records.is_empty() {
                 "none".to_string()
             } else {
