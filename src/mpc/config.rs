@@ -896,7 +896,10 @@ impl MpcConfig {
     /// subject and condition files).
     fn parse_once(file: &str, text: &str, retry: bool) -> Result<Self, InputError> {
         let ctx = SourceContext::new(file, text);
-        if text.trim().is_empty() {
+        // No key at all (empty, whitespace, comments only) is refused, as for subject and
+        // condition files: more often a failed write than a choice (no `--config` gives the
+        // default preset).
+        if crate::subject::tomlpath::is_effectively_empty(text) {
             return Err(InputError::new(file, InputErrorKind::Empty));
         }
         let user: toml::Table = toml::from_str(text).map_err(|e| {
