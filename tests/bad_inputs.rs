@@ -591,7 +591,7 @@ fn study_rejects_bad_offsets_subjects_and_conditions_with_status_2() {
             vec!["study", "strides", "--offsets", "0,1e400", "--out", &o],
             vec![
                 "--offsets",
-                "beyond the range of 64-bit floats",
+                "inf (infinite, or beyond the range of 64-bit floats)",
                 "[-1e-3, 1e-3]",
             ],
         ),

@@ -115,7 +115,7 @@ pub fn run(args: &StudyArgs) -> Result<ExitCode, CliError> {
             }
             if let Some(bad) = list.iter().find(|o| !(o.is_finite() && o.abs() <= 1e-3)) {
                 let shown = if bad.is_infinite() {
-                    "a value beyond the range of 64-bit floats".to_string()
+                    format!("{bad} (infinite, or beyond the range of 64-bit floats)")
                 } else {
                     bad.to_string()
                 };

@@ -894,6 +894,9 @@ impl<'a> PeriodController<'a> {
         // The primary's solve while it waits for the comparison, with its final trust radius
         // and penalty.
         let mut provisional: Option<(Solved, Option<(f64, f64)>)> = None;
+        // Whether the primary solve stopped on the stall test (`mpc.stall_iterations`): said
+        // in the note of the recovery that replaces it.
+        let mut primary_stalled = false;
         for (attempt, (plan, origin)) in candidates.into_iter().enumerate() {
             let recovery = attempt > 0;
             let comparing = recovery && provisional.is_some();
@@ -927,6 +930,9 @@ impl<'a> PeriodController<'a> {
             }
             let solved = self.solve_candidate(&setup, x0, &active, t0, plan, settings, origin);
             let s = &solved.result.stats;
+            if attempt == 0 {
+                primary_stalled = s.status == SqpStatus::Stalled;
+            }
             totals.0 += s.iterations;
             totals.1 += s.qp_iterations;
             totals.2 += s.qp_time.as_secs_f64();
@@ -987,7 +993,13 @@ impl<'a> PeriodController<'a> {
                 }
                 continue;
             }
-            let note = recovery.then(|| format!("recovery from {origin}"));
+            let note = recovery.then(|| {
+                if primary_stalled {
+                    format!("recovery from {origin}; first solve Stalled")
+                } else {
+                    format!("recovery from {origin}")
+                }
+            });
             return self.adopt(
                 solved,
                 applied,

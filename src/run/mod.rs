@@ -435,7 +435,18 @@ pub fn evaluate(prepared: &Prepared, result: CycleResult, wall_time_s: f64) -> O
         Some((end, kind, lead)) => {
             // Which stride, and how many of the period's and the run's solves gave a plan
             // that was applied (a walk no plan drove is not the controller's fall).
-            let stride = (result.periods.len() - 1) / cycle::CYCLE.len() + 1;
+            // The stride counts from left heel strike, wherever the run's first period sits
+            // in the cycle (a study may start at a later period).
+            let first_place = result
+                .periods
+                .first()
+                .and_then(|p| {
+                    cycle::CYCLE
+                        .iter()
+                        .position(|&(k, l)| k == p.kind && l == p.lead)
+                })
+                .unwrap_or(0);
+            let stride = (first_place + result.periods.len() - 1) / cycle::CYCLE.len() + 1;
             let solves = |p: &crate::mpc::PeriodResult| p.steps.iter().filter(|s| !s.held).count();
             let applied =
                 |p: &crate::mpc::PeriodResult| p.steps.iter().filter(|s| s.applied).count();
@@ -444,8 +455,13 @@ pub fn evaluate(prepared: &Prepared, result: CycleResult, wall_time_s: f64) -> O
                 .periods
                 .iter()
                 .fold((0, 0), |(a, n), p| (a + applied(p), n + solves(p)));
+            let in_run = if result.periods.len() > 1 {
+                format!(", {run_applied} of {run_solves} in the run")
+            } else {
+                String::new()
+            };
             let what = format!(
-                "stride {stride}, {} ({} {}; plans applied: {} of {} solves in the period, {run_applied} of {run_solves} in the run)",
+                "stride {stride}, {} ({} {}; plans applied: {} of {} solves in the period{in_run})",
                 crate::mpc::period_label(kind, lead),
                 kind_name(kind),
                 lead.name(),

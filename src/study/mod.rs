@@ -627,8 +627,8 @@ pub fn run_case(case: &Case) -> CaseOutcome {
     let end_pelvis_velocity_mps = first
         .map(|period| [period.end_state[9], period.end_state[10]])
         .unwrap_or([f64::NAN; 2]);
-    // Whole strides are compared over the first stride (when its four periods ran), anything
-    // else over its first period.
+    // Whole strides are compared over the first stride (when its four periods ran and the
+    // fourth ended at its event), anything else over its first period.
     let periods = &outcome.result.periods;
     let (compared_span, compared_angles) = match (case.settings.periods, periods.get(3)) {
         (None, Some(fourth)) if matches!(fourth.end, PeriodEnd::Event { .. }) => (
@@ -1650,7 +1650,11 @@ mod tests {
                 point: 0,
             },
             steps: Vec::new(),
-            contact_events: vec![touch(0.3, 2, false), touch(0.5, 0, true)],
+            contact_events: vec![
+                touch(0.2, 3, true),
+                touch(0.3, 2, false),
+                touch(0.5, 0, true),
+            ],
             start_state: [0.0; 2 * crate::model::NQ],
             end_state: [0.0; 2 * crate::model::NQ],
             first_plan: None,

@@ -305,6 +305,7 @@ pub(crate) fn name_the_fields_range<T>(
             {
                 return InputError {
                     allowed: field_error.allowed,
+                    detail: None,
                     ..error
                 };
             }
