@@ -1155,6 +1155,15 @@ impl Nlp for FarEquality {
 }
 
 fn far_equality(radius: f64, stall_iterations: usize, max_iterations: usize) -> SqpResult {
+    far_equality_from(0.0, radius, stall_iterations, max_iterations)
+}
+
+fn far_equality_from(
+    start: f64,
+    radius: f64,
+    stall_iterations: usize,
+    max_iterations: usize,
+) -> SqpResult {
     let settings = SqpSettings {
         trust_radius_initial: radius,
         trust_radius_max: radius,
@@ -1163,7 +1172,7 @@ fn far_equality(radius: f64, stall_iterations: usize, max_iterations: usize) -> 
         ..SqpSettings::default()
     };
     let mut solver = SqpSolver::new(settings).expect("valid settings");
-    solver.solve(&mut FarEquality, &[0.0])
+    solver.solve(&mut FarEquality, &[start])
 }
 
 #[test]
@@ -1188,6 +1197,11 @@ fn an_infeasible_crawl_stops_as_stalled() {
     report("steady", &steady);
     assert_eq!(steady.stats.status, SqpStatus::Converged);
     assert_abs_diff_eq!(steady.x[0], 10.0, epsilon = 1e-6);
+    // A crawl below `stall_violation` (1e-3 by default) is left alone: from 5e-4 short of the
+    // target at 1e-7 per iteration (1 % in 50 iterations) it runs to its cap.
+    let near = far_equality_from(10.0 - 5e-4, 1e-7, 50, 120);
+    assert_eq!(near.stats.status, SqpStatus::MaxIterations);
+    assert!(near.history[119].constraint_violation < 1e-3);
     // And a problem that converges at once is untouched.
     let free = far_equality(100.0, 50, 400);
     assert_eq!(free.stats.status, SqpStatus::Converged);

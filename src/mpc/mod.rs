@@ -1446,6 +1446,19 @@ impl Recorder for IntervalRecorder {
 mod tests {
     use super::*;
 
+    /// The configuration's stall test reaches the solver, at the usable violation; off by
+    /// default.
+    #[test]
+    fn the_stall_setting_reaches_the_solver() {
+        let mut config = MpcConfig::default_preset();
+        assert_eq!(sqp_settings(&config, 8).stall_iterations, 0);
+        config.mpc.stall_iterations = 50;
+        let settings = sqp_settings(&config, 8);
+        assert_eq!(settings.stall_iterations, 50);
+        assert_eq!(settings.stall_violation, USABLE_VIOLATION);
+        assert!(SqpSolver::new(settings).is_ok());
+    }
+
     /// Subject 2, normal gait, one cycle, under `config`.
     fn subject2_normal(config: MpcConfig) -> crate::run::Prepared {
         use crate::run::{self, Inputs};
