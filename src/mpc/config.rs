@@ -1306,21 +1306,9 @@ fn with_string_choices(error: InputError, schema: &toml::Table) -> InputError {
     let mut probe = schema.clone();
     merge(&mut probe, nest(field, toml::Value::String("?".into())));
     let text = toml::to_string(&probe).expect("a table serialises");
-    let choices = match toml::from_str::<MpcConfig>(&text) {
-        // serde: "unknown variant `?`, expected `a` or `b`" / "expected one of `a`, `b`, `c`".
-        Err(e) if e.message().starts_with("unknown variant") => {
-            e.message().split_once("expected").map(|(_, names)| {
-                let names = names.trim();
-                names
-                    .strip_prefix("one of")
-                    .unwrap_or(names)
-                    .trim()
-                    .to_string()
-            })
-        }
-        Err(_) => None,
-        Ok(_) => None,
-    };
+    let choices = toml::from_str::<MpcConfig>(&text)
+        .err()
+        .and_then(|e| crate::subject::tomlpath::variant_names(e.message()));
     match choices {
         Some(names) => error.allowed(names),
         None => error,

@@ -433,10 +433,10 @@ pub fn evaluate(prepared: &Prepared, result: CycleResult, wall_time_s: f64) -> O
             Some("no period was simulated".to_string()),
         ),
         Some((end, kind, lead)) => {
-            // Which stride, and how many of the period's and the run's solves gave a plan
-            // that was applied (a walk no plan drove is not the controller's fall).
-            // The stride counts from left heel strike, wherever the run's first period sits
-            // in the cycle (a study may start at a later period).
+            // Which stride (counted from left heel strike, wherever the run's first period
+            // sits in the cycle: a study may start at a later period), and how many of the
+            // period's and the run's solves gave a plan that was applied (a walk no plan
+            // drove is not the controller's fall).
             let first_place = result
                 .periods
                 .first()
@@ -448,8 +448,7 @@ pub fn evaluate(prepared: &Prepared, result: CycleResult, wall_time_s: f64) -> O
                 .unwrap_or(0);
             let stride = (first_place + result.periods.len() - 1) / cycle::CYCLE.len() + 1;
             let solves = |p: &crate::mpc::PeriodResult| p.steps.iter().filter(|s| !s.held).count();
-            let applied =
-                |p: &crate::mpc::PeriodResult| p.steps.iter().filter(|s| s.applied).count();
+            let applied = |p: &crate::mpc::PeriodResult| solves(p) - p.failures();
             let last = result.periods.last().expect("a period");
             let (run_applied, run_solves) = result
                 .periods

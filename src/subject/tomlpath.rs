@@ -197,6 +197,18 @@ fn quoted_name(message: &str) -> Option<&str> {
     Some(&message[start..start + len])
 }
 
+/// The names serde's unknown-variant message lists: "`a` or `b`" from "unknown variant `x`,
+/// expected `a` or `b`", "`a`, `b`, `c`" from "… expected one of `a`, `b`, `c`"; `None` for
+/// another message.
+pub(crate) fn variant_names(message: &str) -> Option<String> {
+    if !message.starts_with("unknown variant") {
+        return None;
+    }
+    message
+        .split_once("expected")
+        .map(|(_, rest)| rest.trim().trim_start_matches("one of").trim().to_string())
+}
+
 /// The offset of the last character of the key of the outermost array that holds `offset`
 /// (an element's), found by walking back over brackets to the `=` before the array's opening
 /// `[`: the key written just before that `=` (the last part of a dotted key, which
@@ -435,9 +447,7 @@ pub(crate) fn convert_toml_error(ctx: &SourceContext, err: &toml::de::Error) -> 
     }
     if message.starts_with("unknown variant") {
         let name = quoted_name(&message).unwrap_or("?");
-        let expected = message
-            .split_once("expected")
-            .map(|(_, rest)| rest.trim().trim_start_matches("one of").trim().to_string());
+        let expected = variant_names(&message);
         let mut e = InputError::new(&ctx.file, InputErrorKind::UnknownName)
             .line(line)
             .value(format!("\"{name}\""));
