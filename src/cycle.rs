@@ -442,6 +442,8 @@ pub fn simulate(
     let max_state_jump = 0.0f64;
     // The torque the plant applied at the end of the last period, under its law.
     let mut previous_torque = None;
+    // The state the last period ended in, sampled under its law.
+    let mut final_sample = None;
     for index in 0..total {
         let (kind, lead) = CYCLE[(settings.first_period + index) % 4];
         let mut controller = period_controller(plant, config, targets, &state, kind, lead);
@@ -465,6 +467,7 @@ pub fn simulate(
         }
         let mut result = controller.run(&mut state, &mut recorder);
         previous_torque = Some(controller.applied_torque(&state));
+        final_sample = Some(controller.sample(&state));
         if settings.periods.is_none() {
             stumble_test(plant, config, targets, &mut result);
         }
@@ -488,9 +491,17 @@ pub fn simulate(
                 .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()))
         })
         .fold(max_state_jump, f64::max);
+    // The run's last state, at the end of the plant step that found the last event (or the
+    // failure), unless a sample was due there: the trajectory then reaches past that event.
+    let mut samples = recorder.samples;
+    if let Some(last) = final_sample
+        && samples.last().is_none_or(|s| last.t > s.t)
+    {
+        samples.push(last);
+    }
     CycleResult {
         periods,
-        samples: recorder.samples,
+        samples,
         initial,
         last: state,
         completed,

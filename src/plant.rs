@@ -6,8 +6,8 @@
 //!
 //! # Integration
 //!
-//! Classical fourth-order Runge–Kutta with a fixed step (0.25 ms by default). The contact is
-//! stiff (k = 2·10⁵ N/m on a foot of about 1 kg: ω ≈ 450 rad/s, ωh ≈ 0.11, well inside RK4's
+//! Classical fourth-order Runge–Kutta with a fixed step (0.1 ms by default). The contact is
+//! stiff (k = 2·10⁵ N/m on a foot of about 1 kg: ω ≈ 450 rad/s, ωh ≈ 0.045, well inside RK4's
 //! stability region) but smooth between events, so an explicit high-order scheme with a small
 //! step is accurate and cheap (one step costs four evaluations of about 0.3 µs). The places
 //! where the right-hand side is not smooth are the contact switches: when a point reaches the
@@ -21,6 +21,15 @@ use crate::actuation::{Actuation, JointVector, NJ, TorqueBreakdown, coordinate_o
 use crate::contact::{GroundContact, NP, PointContact, foot_of_point};
 use crate::model::{NQ, Vector, eom};
 use serde::Serialize;
+
+/// A plant time as recorded and written (s): rounded to the nanosecond, the default event
+/// tolerance ([`PlantSettings::event_tolerance_s`]). The plant's clock is a sum of 0.1 ms
+/// steps, so it carries their accumulated rounding (0.0010000000000000002 for 0.001 after ten
+/// steps, 1.1539999999998896 for 1.154); the rounded value is the nearer to the exact sum of
+/// the steps. The integration itself keeps the unrounded clock.
+pub fn recorded_time(t: f64) -> f64 {
+    (t * 1e9).round() / 1e9
+}
 
 /// The plant's state.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -396,7 +405,7 @@ impl Plant {
         (com, com_velocity)
     }
 
-    /// Everything worth recording at `state`.
+    /// Everything worth recording at `state`; the time is [`recorded_time`]'s.
     pub fn sample(&self, state: &PlantState, command: &dyn TorqueCommand) -> PlantSample {
         let (_, torques, contact_forces) =
             self.acceleration(state.t, &state.q, &state.qd, &state.contacts, command);
@@ -404,7 +413,7 @@ impl Plant {
         let points = self.points(&trig, &state.q, &state.qd);
         let (com, com_velocity) = self.com(&trig, &state.q, &state.qd);
         PlantSample {
-            t: state.t,
+            t: recorded_time(state.t),
             q: state.q,
             qd: state.qd,
             torques,

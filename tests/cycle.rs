@@ -145,6 +145,30 @@ fn subject2_walks_a_full_cycle() {
     // The run folder's angle curves exist and span the cycle.
     let cycles = outcome.cycles.as_ref().expect("joint-angle cycles");
     assert_eq!(cycles.percent_gc.len(), 101);
+    // The trajectory reaches the run's last state, the end of the plant step that found the
+    // final heel strike (not the last 1 ms sample before it), and its clock is written to the
+    // nanosecond: 0.002, not 0.0020000000000000004 (this test records every 2 ms).
+    let last_event = outcome.result.periods.last().expect("periods").end.time();
+    let samples = &outcome.result.samples;
+    let final_sample = samples.last().expect("samples");
+    assert_eq!(final_sample.q, outcome.result.last.q);
+    assert!(
+        final_sample.t >= last_event && final_sample.t - last_event <= 1e-4 + 1e-9,
+        "final sample at {} s, final event at {last_event} s",
+        final_sample.t
+    );
+    let trajectory = std::fs::read_to_string(folder.join("trajectory.csv")).expect("trajectory");
+    let times: Vec<&str> = trajectory
+        .lines()
+        .skip(1)
+        .map(|line| line.split(',').next().expect("a time"))
+        .collect();
+    assert_eq!(times.len(), samples.len());
+    assert_eq!(&times[..3], ["0", "0.002", "0.004"]);
+    for time in &times {
+        let digits = time.split('.').nth(1).map_or(0, str::len);
+        assert!(digits <= 9, "time {time} has more than nanosecond digits");
+    }
 }
 
 /// With the thesis's (and Sun's) pelvis velocity as the double-support target, Subject 2's first

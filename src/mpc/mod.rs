@@ -579,6 +579,11 @@ impl<'a> PeriodController<'a> {
         }
     }
 
+    /// The plant sample at `state` under this period's law: what a recorder would keep there.
+    pub fn sample(&self, state: &PlantState) -> PlantSample {
+        self.plant.sample(state, &LawCommand { law: &self.law })
+    }
+
     /// The active torque (N·m) the running law applies to the plant at `state`: base, plan
     /// and PD parts and the tracking term, after the plant's actuation switches and torque
     /// limits (`Actuation::breakdown`).

@@ -11,6 +11,7 @@ use super::{Outcome, Prepared};
 use crate::actuation::JOINT_NAMES;
 use crate::contact::NP;
 use crate::mpc::{PeriodEnd, PeriodKind, period_label};
+use crate::plant::recorded_time;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -244,7 +245,7 @@ fn summary_json(prepared: &Prepared, outcome: &Outcome) -> String {
                     "SS"
                 },
                 lead: p.lead.name(),
-                start_s: p.start_s,
+                start_s: recorded_time(p.start_s),
                 end_s,
                 ended_by,
                 mpc_steps: p.steps.len(),
@@ -426,7 +427,7 @@ pub fn mpc_steps_csv(outcome: &Outcome) -> String {
                 out,
                 "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 period_label(p.kind, p.lead),
-                s.t,
+                recorded_time(s.t),
                 s.horizon_steps,
                 s.variables,
                 s.sqp_iterations,
