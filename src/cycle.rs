@@ -377,7 +377,8 @@ fn toe_off_pose(
 pub struct CycleResult {
     /// The periods in order.
     pub periods: Vec<PeriodResult>,
-    /// Recorded plant samples.
+    /// Plant samples: every `record_interval_s` from the start, then the final state (unless
+    /// the recorder kept that step already).
     pub samples: Vec<PlantSample>,
     /// The initial state.
     pub initial: PlantState,
@@ -491,8 +492,8 @@ pub fn simulate(
                 .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()))
         })
         .fold(max_state_jump, f64::max);
-    // The run's last state, at the end of the plant step that found the last event (or the
-    // failure), unless a sample was due there: the trajectory then reaches past that event.
+    // The run's last state, the end of the plant step that found the last event (or the
+    // failure), appended unless the recorder kept that step already.
     let mut samples = recorder.samples;
     if let Some(last) = final_sample
         && samples.last().is_none_or(|s| last.t > s.t)

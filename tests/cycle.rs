@@ -147,7 +147,7 @@ fn subject2_walks_a_full_cycle() {
     assert_eq!(cycles.percent_gc.len(), 101);
     // The trajectory reaches the run's last state, the end of the plant step that found the
     // final heel strike (not the last 1 ms sample before it), and its clock is written to the
-    // nanosecond: 0.002, not 0.0020000000000000004 (this test records every 2 ms).
+    // nanosecond: 0.002, not 0.0020000000000000005 (this test records every 2 ms).
     let last_event = outcome.result.periods.last().expect("periods").end.time();
     let samples = &outcome.result.samples;
     let final_sample = samples.last().expect("samples");
@@ -169,6 +169,41 @@ fn subject2_walks_a_full_cycle() {
         let digits = time.split('.').nth(1).map_or(0, str::len);
         assert!(digits <= 9, "time {time} has more than nanosecond digits");
     }
+    assert!(
+        samples.windows(2).all(|pair| pair[1].t > pair[0].t),
+        "sample times strictly increase"
+    );
+}
+
+/// When the recorder keeps every plant step, the final state is recorded already and is not
+/// appended a second time: the last two samples are one plant step apart.
+#[test]
+fn the_final_state_is_recorded_once() {
+    let prepared = prepared("subject2", MpcConfig::default_preset());
+    let step = prepared.plant.settings.step_s;
+    let settings = cycle::CycleSettings::period(0, step);
+    let result = cycle::simulate(
+        &prepared.plant,
+        &prepared.inputs.config,
+        &prepared.targets,
+        prepared.initial.clone(),
+        &settings,
+        &mut |_, _| {},
+    );
+    assert!(
+        matches!(result.periods[0].end, PeriodEnd::Event { .. }),
+        "DS1 ended by {:?}",
+        result.periods[0].end
+    );
+    let samples = &result.samples;
+    let (last, before) = (&samples[samples.len() - 1], &samples[samples.len() - 2]);
+    assert_eq!(last.q, result.last.q);
+    assert!(
+        (last.t - before.t - step).abs() < 1e-9,
+        "last two samples at {} and {} s",
+        before.t,
+        last.t
+    );
 }
 
 /// With the thesis's (and Sun's) pelvis velocity as the double-support target, Subject 2's first

@@ -12,8 +12,9 @@
 //! tab-separated line of numbers per row. Numbers are written in Rust's shortest round-trip
 //! notation, so reading them back gives the very same `f64`. The rows are the samples given
 //! (for a run folder, trajectory.csv's): the same documentation says a `.mot` time column is
-//! uniformly spaced, unlike a `.sto`'s; the simulation's samples are uniform except where a
-//! located gait event shortens one interval.
+//! uniformly spaced, unlike a `.sto`'s; the simulation's samples are uniform except the last
+//! interval, which ends at the run's final state (the end of the plant step that found its
+//! last event).
 //!
 //! # Coordinates and signs
 //!

@@ -475,8 +475,8 @@ pub(crate) fn check_trajectory_length(
     let Some(simulated) = simulated_time_s.filter(|s| s.is_finite()) else {
         return Ok(());
     };
-    // A run starts at t = 0, so its rows end at the simulated time less at most one
-    // recording interval.
+    // A run starts at t = 0, so its rows end at the simulated time (since 0.4.4, which
+    // writes the final state; before, up to one recording interval short of it).
     let end = trajectory.t.last().copied().unwrap_or(0.0);
     let spacing = match trajectory.t.len() {
         n if n >= 2 => trajectory.t[n - 1] - trajectory.t[n - 2],

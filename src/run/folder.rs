@@ -233,9 +233,16 @@ fn summary_json(prepared: &Prepared, outcome: &Outcome) -> String {
                         "HS".to_string()
                     },
                 ),
-                PeriodEnd::Fell { time, .. } => (*time, "fell".into()),
-                PeriodEnd::EventMissing { time } => (*time, "event_missing".into()),
-                PeriodEnd::Diverged { time } => (*time, "diverged".into()),
+                // A stumble ends at its touchdown, a located event; the other failures at
+                // a plant step's end, a time on the plant's clock.
+                PeriodEnd::Fell {
+                    time,
+                    touchdown: Some(_),
+                    ..
+                } => (*time, "fell".into()),
+                PeriodEnd::Fell { time, .. } => (recorded_time(*time), "fell".into()),
+                PeriodEnd::EventMissing { time } => (recorded_time(*time), "event_missing".into()),
+                PeriodEnd::Diverged { time } => (recorded_time(*time), "diverged".into()),
             };
             SummaryPeriod {
                 name: period_label(p.kind, p.lead),
@@ -262,7 +269,7 @@ fn summary_json(prepared: &Prepared, outcome: &Outcome) -> String {
             }
         })
         .collect();
-    let simulated = outcome.result.last.t - outcome.result.initial.t;
+    let simulated = recorded_time(outcome.result.last.t) - recorded_time(outcome.result.initial.t);
     let steps = || outcome.result.periods.iter().flat_map(|p| &p.steps);
     let qp_s: f64 = steps().map(|s| s.qp_time_s).sum();
     let prediction_s: f64 = steps().map(|s| s.evaluation_time_s).sum();

@@ -1206,9 +1206,10 @@ const START_CONTACT_WINDOW_S: f64 = 0.002;
 /// period's event, if any: a scuff or a trip, even one the foot lifts off from again. A
 /// single support starts with the swing foot off the ground (at toe-off) or at it (a Table
 /// 4.1 state), so a touchdown counts once the foot has lifted off in the period or once
-/// [`START_CONTACT_WINDOW_S`] has passed. The window applies after a toe-off too: a touchdown
-/// within 2 ms of the toe leaving the ground is that lift-off's chatter, not a scuff. The
-/// period's end (its heel strike, or a stumble's touchdown) is not early.
+/// [`START_CONTACT_WINDOW_S`] has passed: only a first touchdown before any lift-off in the
+/// period and within 2 ms of its start is the start's own contact. The window applies to a
+/// period that starts after a toe-off too (then within 2.1 ms of the toe leaving the ground).
+/// The period's end (its heel strike, or a stumble's touchdown) is not early.
 fn first_early_touchdown(period: &PeriodResult, swing_foot: usize) -> Option<f64> {
     let end_time = period.end.time();
     let mut lifted = false;
