@@ -20,6 +20,19 @@ fn prepared_in(subject: &str, condition: &str, config: MpcConfig) -> run::Prepar
     run::prepare(inputs).expect("inputs resolve")
 }
 
+/// The run's first period (DS1) alone from `prepared`'s initial state, recorded every
+/// `record_interval_s`.
+fn first_period(prepared: &run::Prepared, record_interval_s: f64) -> cycle::CycleResult {
+    cycle::simulate(
+        &prepared.plant,
+        &prepared.inputs.config,
+        &prepared.targets,
+        prepared.initial.clone(),
+        &cycle::CycleSettings::period(0, record_interval_s),
+        &mut |_, _| {},
+    )
+}
+
 /// One cycle ended well: status ok, the events right TO, right HS, left TO, left HS.
 fn assert_walked_a_cycle(outcome: &run::Outcome) {
     assert_eq!(outcome.status, RunStatus::Ok, "{:?}", outcome.failure);
@@ -181,15 +194,7 @@ fn subject2_walks_a_full_cycle() {
 fn the_final_state_is_recorded_once() {
     let prepared = prepared("subject2", MpcConfig::default_preset());
     let step = prepared.plant.settings.step_s;
-    let settings = cycle::CycleSettings::period(0, step);
-    let result = cycle::simulate(
-        &prepared.plant,
-        &prepared.inputs.config,
-        &prepared.targets,
-        prepared.initial.clone(),
-        &settings,
-        &mut |_, _| {},
-    );
+    let result = first_period(&prepared, step);
     assert!(
         matches!(result.periods[0].end, PeriodEnd::Event { .. }),
         "DS1 ended by {:?}",
@@ -802,4 +807,39 @@ fn measured_targets_are_checked_like_configured_ones() {
         );
     let p = prepare(&slow).expect("a slow walker's record gives targets");
     assert_eq!((p.targets.speed_mps, p.targets.step_length_m), (0.25, 0.25));
+}
+
+/// `mpc.airborne_lead_recovery`: in Subject 2 AFO's first double support the lead (left) heel
+/// leaves the ground again after the heel strike and the step at 20 ms has no usable plan
+/// from the other candidates; the lead-on-heel candidate gives one, which is applied. Off (the
+/// default), no step tries it.
+#[test]
+fn an_airborne_lead_foot_gets_a_recovery_on_its_heel() {
+    let first_double_support = |airborne_lead_recovery: bool| {
+        let mut config = MpcConfig::default_preset();
+        config.mpc.airborne_lead_recovery = airborne_lead_recovery;
+        let prepared = prepared_in("subject2", "afo-right", config);
+        first_period(&prepared, 0.002).periods.remove(0)
+    };
+    let on_heel = |period: &gaitmpc::mpc::PeriodResult| {
+        period
+            .steps
+            .iter()
+            .filter(|s| s.status.contains("lead foot on its heel"))
+            .map(|s| (s.t, s.applied))
+            .collect::<Vec<_>>()
+    };
+    let with = first_double_support(true);
+    let tried = on_heel(&with);
+    assert!(
+        tried.iter().any(|&(_, applied)| applied),
+        "lead-on-heel recoveries {tried:?}"
+    );
+    assert!(
+        matches!(with.end, PeriodEnd::Event { .. }),
+        "{:?}",
+        with.end
+    );
+    let without = first_double_support(false);
+    assert_eq!(on_heel(&without), vec![]);
 }

@@ -144,6 +144,15 @@ pub struct MpcSettings {
     /// violation replaces it (else only feasible plans, violation ≤ 1e-3, are applied).
     #[serde(default)]
     pub apply_improving_plans: bool,
+    /// A double-support recovery candidate for a lead foot that has left the ground after its
+    /// heel strike (a heel that bounced off; the plant then has neither its heel nor its toe
+    /// in contact): the running plan re-solved with the lead foot staying on its heel to the
+    /// toe-off (no foot-flat switch, no lead-toe-down row at the toe-off; the
+    /// `lag_toe_unloaded` rule), which the other candidates' foot-flat height rows cannot be
+    /// met from. Tried after them, within `recovery_solves`. Off by default (docs/mpc.md,
+    /// stop 34).
+    #[serde(default)]
+    pub airborne_lead_recovery: bool,
     /// SQP iteration cap of a recovery solve: when a step's solve gives no plan that may be
     /// applied, it is solved again from other starting points (the plan the plant is
     /// running, when the step started from an unapplied result; the first plan of the
@@ -742,6 +751,7 @@ impl MpcConfig {
                 stall_iterations: 0,
                 step_wall_time_s: 600.0,
                 apply_improving_plans: false,
+                airborne_lead_recovery: false,
                 recovery_iterations: 40,
                 recovery_solves: 6,
                 fresh_second_step: true,

@@ -35,7 +35,7 @@ use crate::actuation::JointVector;
 use crate::basis::{
     BSplineBasis, BSplineKnots, LaguerreBasis, LaguerreInterpolation, TorqueBasis, refit,
 };
-use crate::contact::{NP, foot_of_point, foot_of_side, heel_point};
+use crate::contact::{NP, foot_of_point, foot_of_side, heel_point, toe_point};
 use crate::internal::{InternalModel, State, join};
 use crate::model::NQ;
 use crate::model::eom::Topology;
@@ -250,6 +250,9 @@ pub struct PeriodController<'a> {
     first_guess: Option<Vec<f64>>,
     /// The torque-continuity target of the step being solved.
     step_torque: Option<JointVector>,
+    /// In double support with `mpc.airborne_lead_recovery`: the configuration of the
+    /// airborne-lead recovery candidate (the lead foot kept on its heel to the toe-off).
+    lead_on_heel_config: Option<MpcConfig>,
 }
 
 /// Largest constraint violation of an unconverged result that is still applied (scaled rows:
@@ -260,6 +263,8 @@ const USABLE_VIOLATION: f64 = 1e-3;
 /// The origin label of the recovery candidate seeded by the previous same-kind period's first
 /// plan (in step statuses, and the candidate `first_step_seed_start` compares).
 const PREVIOUS_PERIOD: &str = "previous period";
+/// The origin of the airborne-lead recovery candidate (`mpc.airborne_lead_recovery`).
+const AIRBORNE_LEAD: &str = "running plan, lead foot on its heel";
 
 fn sqp_settings(config: &MpcConfig, iterations: usize) -> SqpSettings {
     SqpSettings {
@@ -367,6 +372,7 @@ impl<'a> PeriodController<'a> {
         );
         let solver = SqpSolver::new(sqp_settings(config, config.mpc.first_step_iterations))
             .expect("valid SQP settings");
+        let double_support = setup.kind == PeriodKind::DoubleSupport;
         PeriodController {
             plant,
             setup,
@@ -385,6 +391,11 @@ impl<'a> PeriodController<'a> {
             first_guess: None,
             step_torque: None,
             recovery_solves_left: config.mpc.recovery_solves,
+            lead_on_heel_config: (double_support && config.mpc.airborne_lead_recovery).then(|| {
+                let mut c = config.clone();
+                c.constraints.toe_off_rule = ToeOffRule::LagToeUnloaded;
+                c
+            }),
         }
     }
 
@@ -887,6 +898,23 @@ impl<'a> PeriodController<'a> {
                 seeded.end_time = (self.setup.start_time + duration).max(min_end);
                 candidates.push((seeded, PREVIOUS_PERIOD));
             }
+            // A lead foot off the ground after its heel strike (`mpc.airborne_lead_recovery`):
+            // the prediction pins it on its heel, and its foot-flat height may be out of
+            // reach, so one candidate keeps it on the heel to the toe-off.
+            let lead = self.setup.lead;
+            if self.lead_on_heel_config.is_some()
+                && !state.contacts[heel_point(lead)].active
+                && !state.contacts[toe_point(lead)].active
+                && matches!(
+                    self.internal.topology(),
+                    Topology::DoubleSupportLeftLeads
+                        | Topology::DoubleSupportRightLeads
+                        | Topology::DoubleSupportLeftLeadsLagFlat
+                        | Topology::DoubleSupportRightLeadsLagFlat
+                )
+            {
+                candidates.push((self.law.plan.clone(), AIRBORNE_LEAD));
+            }
         }
         let mut totals = (0usize, 0usize, 0.0f64, 0.0f64);
         let attempts = candidates.len();
@@ -1039,15 +1067,12 @@ impl<'a> PeriodController<'a> {
             base: self.law.base.clone(),
             plan,
         };
-        let mut problem = MpcProblem::new(
-            setup,
-            self.config,
-            &self.internal,
-            &law,
-            t0,
-            x0,
-            active.to_vec(),
-        );
+        let config = match &self.lead_on_heel_config {
+            Some(c) if origin == AIRBORNE_LEAD => c,
+            _ => self.config,
+        };
+        let mut problem =
+            MpcProblem::new(setup, config, &self.internal, &law, t0, x0, active.to_vec());
         problem.set_torque_anchor(self.step_torque);
         let steps = problem.rollout_nodes();
         let z0 = problem.initial_point();
