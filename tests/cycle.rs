@@ -811,35 +811,53 @@ fn measured_targets_are_checked_like_configured_ones() {
 
 /// `mpc.airborne_lead_recovery`: in Subject 2 AFO's first double support the lead (left) heel
 /// leaves the ground again after the heel strike and the step at 20 ms has no usable plan
-/// from the other candidates; the lead-on-heel candidate gives one, which is applied. Off (the
-/// default), no step tries it.
+/// from the other candidates; the lead-on-heel candidate gives one, which is applied, and it
+/// is tried only at steps whose plant has the lead foot off the ground. In Subject 2 normal's
+/// first double support the lead foot stays down, and the option changes nothing.
 #[test]
 fn an_airborne_lead_foot_gets_a_recovery_on_its_heel() {
-    let first_double_support = |airborne_lead_recovery: bool| {
+    let first_double_support = |condition: &str, airborne_lead_recovery: bool| {
         let mut config = MpcConfig::default_preset();
         config.mpc.airborne_lead_recovery = airborne_lead_recovery;
-        let prepared = prepared_in("subject2", "afo-right", config);
+        let prepared = prepared_in("subject2", condition, config);
         first_period(&prepared, 0.002).periods.remove(0)
     };
-    let on_heel = |period: &gaitmpc::mpc::PeriodResult| {
-        period
-            .steps
-            .iter()
-            .filter(|s| s.status.contains("lead foot on its heel"))
-            .map(|s| (s.t, s.applied))
-            .collect::<Vec<_>>()
-    };
-    let with = first_double_support(true);
-    let tried = on_heel(&with);
+    let with = first_double_support("afo-right", true);
+    let tried: Vec<_> = with
+        .steps
+        .iter()
+        .filter(|s| s.status.contains("lead foot on its heel"))
+        .collect();
     assert!(
-        tried.iter().any(|&(_, applied)| applied),
-        "lead-on-heel recoveries {tried:?}"
+        tried.iter().any(|s| s.applied),
+        "lead-on-heel recoveries at {:?}",
+        tried.iter().map(|s| s.t).collect::<Vec<_>>()
     );
+    // The lead (left) heel and toe carry no force: neither is on the ground.
+    for s in &tried {
+        assert_eq!(
+            (s.plant_forces[2][1], s.plant_forces[3][1]),
+            (0.0, 0.0),
+            "at {} s",
+            s.t
+        );
+    }
     assert!(
         matches!(with.end, PeriodEnd::Event { .. }),
         "{:?}",
         with.end
     );
-    let without = first_double_support(false);
-    assert_eq!(on_heel(&without), vec![]);
+    let steps = |period: &gaitmpc::mpc::PeriodResult| {
+        period
+            .steps
+            .iter()
+            .map(|s| (s.t, s.status.clone(), s.applied, s.objective))
+            .collect::<Vec<_>>()
+    };
+    let (on, off) = (
+        first_double_support("normal", true),
+        first_double_support("normal", false),
+    );
+    assert_eq!(steps(&on), steps(&off));
+    assert_eq!(on.end_state, off.end_state);
 }

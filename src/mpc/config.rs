@@ -146,18 +146,21 @@ pub struct MpcSettings {
     pub apply_improving_plans: bool,
     /// A double-support recovery candidate for a lead foot that has left the ground after its
     /// heel strike (a heel that bounced off; the plant then has neither its heel nor its toe
-    /// in contact): the running plan re-solved with the lead foot staying on its heel to the
-    /// toe-off (no foot-flat switch, no lead-toe-down row at the toe-off; the
-    /// `lag_toe_unloaded` rule), which the other candidates' foot-flat height rows cannot be
-    /// met from. Tried after them, within `recovery_solves`. Off by default (docs/mpc.md,
-    /// stop 34).
+    /// in contact), whose planned foot-flat height the other candidates may not reach: the
+    /// running plan re-solved with the lead foot staying on its heel to the toe-off (the
+    /// `lag_toe_unloaded` rule: no lead foot-flat switch and no lead-toe-down row at the
+    /// toe-off; a flat lag foot still plans its heel-off). Tried after the other candidates,
+    /// within `recovery_solves`; like them only with the B-spline basis and
+    /// `recovery_iterations` > 0, and not when `toe_off_rule` is `lag_toe_unloaded` already.
+    /// Off by default (docs/mpc.md, stop 34).
     #[serde(default)]
     pub airborne_lead_recovery: bool,
     /// SQP iteration cap of a recovery solve: when a step's solve gives no plan that may be
     /// applied, it is solved again from other starting points (the plan the plant is
     /// running, when the step started from an unapplied result; the first plan of the
-    /// previous period of the same kind, which the symmetry of gait makes a good guess),
-    /// each with this cap. 0: no recovery (the thesis's loop).
+    /// previous period of the same kind, which the symmetry of gait makes a good guess; with
+    /// `airborne_lead_recovery`, the running plan with an airborne lead foot kept on its
+    /// heel), each with this cap. 0: no recovery (the thesis's loop).
     #[serde(default = "recovery_iterations")]
     pub recovery_iterations: usize,
     /// At most this many recovery solves per period (they cost wall time only when the loop

@@ -391,11 +391,16 @@ impl<'a> PeriodController<'a> {
             first_guess: None,
             step_torque: None,
             recovery_solves_left: config.mpc.recovery_solves,
-            lead_on_heel_config: (double_support && config.mpc.airborne_lead_recovery).then(|| {
-                let mut c = config.clone();
-                c.constraints.toe_off_rule = ToeOffRule::LagToeUnloaded;
-                c
-            }),
+            // With the lag-toe-unloaded rule already, the candidate would repeat the running
+            // plan's solve.
+            lead_on_heel_config: (double_support
+                && config.mpc.airborne_lead_recovery
+                && config.constraints.toe_off_rule != ToeOffRule::LagToeUnloaded)
+                .then(|| {
+                    let mut c = config.clone();
+                    c.constraints.toe_off_rule = ToeOffRule::LagToeUnloaded;
+                    c
+                }),
         }
     }
 
@@ -923,7 +928,7 @@ impl<'a> PeriodController<'a> {
         // the lower objective wins (the comparison is not charged to the recovery budget).
         let compare_seed = first
             && config.mpc.first_step_seed_start
-            && candidates.last().is_some_and(|c| c.1 == PREVIOUS_PERIOD);
+            && candidates.iter().any(|c| c.1 == PREVIOUS_PERIOD);
         // The primary's solve while it waits for the comparison, with its final trust radius
         // and penalty.
         let mut provisional: Option<(Solved, Option<(f64, f64)>)> = None;
