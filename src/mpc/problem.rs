@@ -1908,3 +1908,35 @@ impl Nlp for MpcProblem<'_> {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Under the "lag toe unloaded" rule (the airborne-lead recovery's) a lead foot on its
+    /// heel plans no foot-flat switch; a flat lag foot still plans its heel-off. The default
+    /// rule plans the lead foot flat in both.
+    #[test]
+    fn a_lead_foot_on_its_heel_stays_on_it_under_the_lag_toe_rule() {
+        use Topology::*;
+        let (heel_r, toe_r, heel_l, toe_l) = (0, 1, 2, 3);
+        assert_eq!(next_segment_lead_on_heel(DoubleSupportLeftLeads), None);
+        assert_eq!(next_segment_lead_on_heel(DoubleSupportRightLeads), None);
+        assert_eq!(
+            next_segment_lead_on_heel(DoubleSupportLeftLeadsLagFlat),
+            Some((Switch::HeelOff(heel_r), DoubleSupportLeftLeads))
+        );
+        assert_eq!(
+            next_segment_lead_on_heel(DoubleSupportRightLeadsLagFlat),
+            Some((Switch::HeelOff(heel_l), DoubleSupportRightLeads))
+        );
+        assert_eq!(
+            next_segment(DoubleSupportLeftLeads),
+            Some((Switch::ToeDown(toe_l), DoubleSupportLeftLeadsFlat))
+        );
+        assert_eq!(
+            next_segment(DoubleSupportRightLeadsLagFlat),
+            Some((Switch::ToeDown(toe_r), DoubleSupportRightLeadsBothFlat))
+        );
+    }
+}
