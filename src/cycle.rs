@@ -443,7 +443,7 @@ pub fn simulate(
     let max_state_jump = 0.0f64;
     // The torque the plant applied at the end of the last period, under its law.
     let mut previous_torque = None;
-    // The state the last period ended in, sampled under its law.
+    // The state the run's last period ended in, sampled under its law.
     let mut final_sample = None;
     for index in 0..total {
         let (kind, lead) = CYCLE[(settings.first_period + index) % 4];
@@ -468,11 +468,13 @@ pub fn simulate(
         }
         let mut result = controller.run(&mut state, &mut recorder);
         previous_torque = Some(controller.applied_torque(&state));
-        final_sample = Some(controller.sample(&state));
         if settings.periods.is_none() {
             stumble_test(plant, config, targets, &mut result);
         }
         let ok = matches!(result.end, PeriodEnd::Event { .. });
+        if !ok || index + 1 == total {
+            final_sample = Some(controller.sample(&state));
+        }
         periods.push(result);
         progress(index + 1, total);
         if !ok {

@@ -250,9 +250,6 @@ pub struct PeriodController<'a> {
     first_guess: Option<Vec<f64>>,
     /// The torque-continuity target of the step being solved.
     step_torque: Option<JointVector>,
-    /// In double support with `mpc.airborne_lead_recovery`: the configuration of the
-    /// airborne-lead recovery candidate (the lead foot kept on its heel to the toe-off).
-    lead_on_heel_config: Option<MpcConfig>,
 }
 
 /// Largest constraint violation of an unconverged result that is still applied (scaled rows:
@@ -372,7 +369,6 @@ impl<'a> PeriodController<'a> {
         );
         let solver = SqpSolver::new(sqp_settings(config, config.mpc.first_step_iterations))
             .expect("valid SQP settings");
-        let double_support = setup.kind == PeriodKind::DoubleSupport;
         PeriodController {
             plant,
             setup,
@@ -391,16 +387,6 @@ impl<'a> PeriodController<'a> {
             first_guess: None,
             step_torque: None,
             recovery_solves_left: config.mpc.recovery_solves,
-            // With the lag-toe-unloaded rule already, the candidate would repeat the running
-            // plan's solve.
-            lead_on_heel_config: (double_support
-                && config.mpc.airborne_lead_recovery
-                && config.constraints.toe_off_rule != ToeOffRule::LagToeUnloaded)
-                .then(|| {
-                    let mut c = config.clone();
-                    c.constraints.toe_off_rule = ToeOffRule::LagToeUnloaded;
-                    c
-                }),
         }
     }
 
@@ -904,19 +890,16 @@ impl<'a> PeriodController<'a> {
                 candidates.push((seeded, PREVIOUS_PERIOD));
             }
             // A lead foot off the ground after its heel strike (`mpc.airborne_lead_recovery`):
-            // the prediction pins it on its heel, and its foot-flat height may be out of
-            // reach, so one candidate keeps it on the heel to the toe-off.
+            // the prediction (`pinned_state`'s topology: the lead foot not flat) pins it on its
+            // heel, and its foot-flat height may be out of reach, so one candidate keeps it on
+            // the heel to the toe-off. Under the lag-toe-unloaded rule already, it would repeat
+            // the running plan's solve.
             let lead = self.setup.lead;
-            if self.lead_on_heel_config.is_some()
+            if self.setup.kind == PeriodKind::DoubleSupport
+                && config.mpc.airborne_lead_recovery
+                && config.constraints.toe_off_rule != ToeOffRule::LagToeUnloaded
                 && !state.contacts[heel_point(lead)].active
                 && !state.contacts[toe_point(lead)].active
-                && matches!(
-                    self.internal.topology(),
-                    Topology::DoubleSupportLeftLeads
-                        | Topology::DoubleSupportRightLeads
-                        | Topology::DoubleSupportLeftLeadsLagFlat
-                        | Topology::DoubleSupportRightLeadsLagFlat
-                )
             {
                 candidates.push((self.law.plan.clone(), AIRBORNE_LEAD));
             }
@@ -1072,9 +1055,15 @@ impl<'a> PeriodController<'a> {
             base: self.law.base.clone(),
             plan,
         };
-        let config = match &self.lead_on_heel_config {
-            Some(c) if origin == AIRBORNE_LEAD => c,
-            _ => self.config,
+        // The airborne-lead candidate's problem: the lead foot stays on its heel to the toe-off.
+        let lead_on_heel;
+        let config = if origin == AIRBORNE_LEAD {
+            let mut c = self.config.clone();
+            c.constraints.toe_off_rule = ToeOffRule::LagToeUnloaded;
+            lead_on_heel = c;
+            &lead_on_heel
+        } else {
+            self.config
         };
         let mut problem =
             MpcProblem::new(setup, config, &self.internal, &law, t0, x0, active.to_vec());
