@@ -861,3 +861,32 @@ fn an_airborne_lead_foot_gets_a_recovery_on_its_heel() {
     assert_eq!(steps(&on), steps(&off));
     assert_eq!(on.end_state, off.end_state);
 }
+
+/// Table 4.1's trial 16 (`gait study ic`): by 0.14 s the plant's swing heel has sunk below
+/// its 1 cm clearance, which no torque can restore by the prediction's first node 5 ms
+/// ahead. Without the catch-up every solve from 0.14 to 0.19 s fails on that row, the plant
+/// runs 60 ms on the plan made at 0.13 s and the swing toe drags on the ground (0.168 s).
+/// With `constraints.clearance_catch_up_s` the rows ramp in from the ground over 30 ms, the
+/// solves are applied, and the step lands at its target without a scuff.
+#[test]
+fn a_swing_foot_below_its_clearance_catches_up_without_a_scuff() {
+    use gaitmpc::study::{self, StudyKind};
+    let trial16 = |catch_up_s: f64| {
+        let mut config = MpcConfig::default_preset();
+        config.constraints.clearance_catch_up_s = catch_up_s;
+        let cases = study::cases(StudyKind::Ic, &config).expect("the study's inputs resolve");
+        let case = cases
+            .iter()
+            .find(|c| c.name == "default_trial16")
+            .expect("trial 16");
+        let outcome = study::run_case(case);
+        outcome.single_support.expect("a single-support outcome")
+    };
+    let without = trial16(0.0);
+    assert!(without.early_contact, "{without:?}");
+    let early = without.early_contact_after_s.expect("a touchdown time");
+    assert!((0.15..0.2).contains(&early), "{without:?}");
+    let with = trial16(0.03);
+    assert!(with.success, "{with:?}");
+    assert!(!with.early_contact, "{with:?}");
+}

@@ -232,6 +232,20 @@ fn single_support_derivatives_with_the_knee_rate_bound() {
     assert!(error < 1e-6, "{error:e}: {at}");
 }
 
+/// The same single support with the clearance catch-up on and the toe-off ramp off, so that
+/// the first step already asks for the full clearance: the swing toe starts at the ground,
+/// below its 1 cm, and its rows ramp in from the ground over the catch-up time, whose
+/// share depends on the node times and so on the free end time.
+#[test]
+fn single_support_derivatives_with_the_clearance_catch_up() {
+    let (error, at) = single_support_error(|c| {
+        c.constraints.clearance_ramp_s = 0.0;
+        c.constraints.clearance_catch_up_s = 0.03;
+    });
+    eprintln!("single support, clearance catch-up: worst relative error {error:.2e} ({at})");
+    assert!(error < 1e-6, "{error:e}: {at}");
+}
+
 /// The same single support with the foot-placement cost on and its limit at −1 step length
 /// (so that the hinge is active at any plan: the swing heel is never a step behind the COM):
 /// its gradient combines the heel's and the COM's Jacobians. Weight 1e3: with 1e5 the active

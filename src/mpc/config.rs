@@ -504,6 +504,16 @@ pub struct ConstraintSettings {
     pub heel_clearance_m: f64,
     /// Time over which the clearances ramp in after toe-off and out before heel strike (s).
     pub clearance_ramp_s: f64,
+    /// Time over which a swing point that starts a step below its clearance gets it back
+    /// (s); 0 = off. When the plant's swing heel or toe is lower at the step's start than the
+    /// clearance asks there, the clearance rows ramp in from the ground at the step's start
+    /// to their full value this much later, as after a toe-off, instead of asking for the
+    /// full clearance at the first node, a few milliseconds ahead, where no torque can lift
+    /// the foot in time: that solve fails, and the plant runs on a stale plan that lets the
+    /// foot sink further (IC trial 16 dragged its swing toe for 19 ms that way; docs/mpc.md,
+    /// stop 35). The ground itself stays a hard bound at every node.
+    #[serde(default)]
+    pub clearance_catch_up_s: f64,
     /// Smallest vertical force at each pinned contact point before the period's end (N).
     pub min_normal_force_n: f64,
     /// Single support: the stance foot's total vertical force at least this fraction of body
@@ -823,6 +833,7 @@ impl MpcConfig {
                 toe_height_at_heel_strike_m: 0.03,
                 heel_clearance_m: 0.01,
                 clearance_ramp_s: 0.06,
+                clearance_catch_up_s: 0.0,
                 min_normal_force_n: 10.0,
                 late_stance_force_fraction: 0.0,
                 late_stance_window_s: late_stance_window(),
@@ -1049,7 +1060,7 @@ impl MpcConfig {
     /// [`MpcConfig::validate`] checks them. Two lower bounds depend on the configuration's own
     /// `mpc.internal_step_s`.
     #[rustfmt::skip]
-    fn decimal_ranges(&self) -> [(&'static str, f64, f64, f64, &'static str); 58] {
+    fn decimal_ranges(&self) -> [(&'static str, f64, f64, f64, &'static str); 59] {
         let (m, p, c) = (&self.mpc, &self.pd, &self.constraints);
         let (s, d) = (&self.costs.single_support, &self.costs.double_support);
         [
@@ -1100,6 +1111,7 @@ impl MpcConfig {
             ("constraints.toe_clearance_m", c.toe_clearance_m, 0.0, 0.2, "m"),
             ("constraints.heel_clearance_m", c.heel_clearance_m, 0.0, 0.2, "m"),
             ("constraints.clearance_ramp_s", c.clearance_ramp_s, 0.0, 0.3, "s"),
+            ("constraints.clearance_catch_up_s", c.clearance_catch_up_s, 0.0, 0.3, "s"),
             ("constraints.min_normal_force_n", c.min_normal_force_n, 0.0, 500.0, "N"),
             ("constraints.late_stance_force_fraction", c.late_stance_force_fraction, 0.0, 1.0, ""),
             ("constraints.late_stance_window_s", c.late_stance_window_s, 0.0, 0.3, "s"),

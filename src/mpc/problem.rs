@@ -1157,6 +1157,49 @@ impl<'a> MpcProblem<'a> {
         (heel_row, toe)
     }
 
+    /// The clearance of a swing point that starts the step below it, ramped in again from
+    /// the ground (`constraints.clearance_catch_up_s` = T_c > 0): c_k · s_k with
+    /// s_k = min(1, (t_k − t₀)/T_c), t₀ the step's start (fixed), so the gradient is
+    /// ∂c_k/∂z · s_k + c_k · ∂s_k/∂t_k · ∂t_k/∂z. It applies when the point's height at t₀
+    /// (m above the ground) is below the full clearance there (the heel's as it ramps out
+    /// toward heel strike), and not within the toe-off ramp, which is a catch-up already.
+    fn catch_up(
+        &self,
+        clearance: &mut Row,
+        k: usize,
+        is_heel: bool,
+        start_height: f64,
+        end_time: f64,
+    ) {
+        let c = &self.config.constraints;
+        let t0 = self.rollout.times[0];
+        if t0 - self.setup.start_time < c.clearance_ramp_s {
+            return;
+        }
+        let start_clearance = if is_heel {
+            let ramp = c.clearance_ramp_s.max(1e-9);
+            c.heel_clearance_m * ((end_time - t0) / ramp).clamp(0.0, 1.0)
+        } else {
+            c.toe_clearance_m
+        };
+        let since = (self.rollout.times[k] - t0) / c.clearance_catch_up_s;
+        if start_height >= start_clearance || since >= 1.0 {
+            return;
+        }
+        let share = since.max(0.0);
+        if !clearance.gradient.is_empty() {
+            let rate = if since > 0.0 {
+                1.0 / c.clearance_catch_up_s
+            } else {
+                0.0
+            };
+            for (g, d) in clearance.gradient.iter_mut().zip(self.dtime(k)) {
+                *g = *g * share + clearance.value * rate * d;
+            }
+        }
+        clearance.value *= share;
+    }
+
     fn fill(&mut self, level: EvalLevel, out: &mut NlpEval) {
         let derivatives = level == EvalLevel::ValuesAndDerivatives;
         let nz = self.rollout.nz;
@@ -1611,7 +1654,12 @@ impl<'a> MpcProblem<'a> {
                             gradient: vec![0.0; self.rollout.nz],
                         };
                     }
-                    let clearance = if *is_heel { heel_c } else { toe_c };
+                    let mut clearance = if *is_heel { heel_c } else { toe_c };
+                    if c.clearance_catch_up_s > 0.0 && *node > 0 {
+                        let (start, _) = points(0);
+                        let start_height = start[*point][1] - setup.ground_y;
+                        self.catch_up(&mut clearance, *node, *is_heel, start_height, end_time);
+                    }
                     if clearance.value > 0.0 {
                         value = setup.ground_y + clearance.value - p[*point][1];
                         if derivatives {
