@@ -280,6 +280,10 @@ fn recovery_solves() -> usize {
     6
 }
 
+fn clearance_catch_up() -> f64 {
+    0.03
+}
+
 fn late_stance_window() -> f64 {
     0.05
 }
@@ -511,8 +515,12 @@ pub struct ConstraintSettings {
     /// full clearance at the first node, a few milliseconds ahead, where no torque can lift
     /// the foot in time: that solve fails, and the plant runs on a stale plan that lets the
     /// foot sink further (IC trial 16 dragged its swing toe for 19 ms that way; docs/mpc.md,
-    /// stop 35). The ground itself stays a hard bound at every node.
-    #[serde(default)]
+    /// stop 35). The ground itself stays a hard bound at every node. Default 0.03, chosen by
+    /// measurement against 0 (off; 0.4.4), 0.02 and 0.05: the only one of them with the six
+    /// single cycles within every bound and 15 of the IC study's 20 trials at the target
+    /// (0: 13, 0.02 and 0.05: 14), and as many strides over sixteen inputs as off or more;
+    /// the faithful preset has none (0).
+    #[serde(default = "clearance_catch_up")]
     pub clearance_catch_up_s: f64,
     /// Smallest vertical force at each pinned contact point before the period's end (N).
     pub min_normal_force_n: f64,
@@ -833,7 +841,7 @@ impl MpcConfig {
                 toe_height_at_heel_strike_m: 0.03,
                 heel_clearance_m: 0.01,
                 clearance_ramp_s: 0.06,
-                clearance_catch_up_s: 0.0,
+                clearance_catch_up_s: clearance_catch_up(),
                 min_normal_force_n: 10.0,
                 late_stance_force_fraction: 0.0,
                 late_stance_window_s: late_stance_window(),
@@ -893,6 +901,7 @@ impl MpcConfig {
         c.constraints.step_length_equality = true;
         c.constraints.heel_strike_speed_mps = 5.0;
         c.constraints.heel_strike_depth_m = 0.0;
+        c.constraints.clearance_catch_up_s = 0.0;
         // Clarabel and N&W's steering rule as written, as its studies were measured with.
         c.mpc.qp_method = QpMethod::Clarabel;
         c.mpc.exact_feasibility_steering = true;
