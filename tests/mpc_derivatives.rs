@@ -235,15 +235,24 @@ fn single_support_derivatives_with_the_knee_rate_bound() {
 /// The same single support with the clearance catch-up on and the toe-off ramp off, so that
 /// the first step already asks for the full clearance: the swing toe starts at the ground,
 /// below its 1 cm, and its rows ramp in from the ground over the catch-up time, whose
-/// share depends on the node times and so on the free end time.
+/// share depends on the node times and so on the free end time. With the heel's clearance
+/// raised to 0.3 m the swing heel starts below its clearance too, and its rows catch up as
+/// well. (That the rows do change:
+/// `mpc::tests::the_clearance_catch_up_ramps_in_the_rows_of_a_point_below_its_clearance`.)
 #[test]
 fn single_support_derivatives_with_the_clearance_catch_up() {
-    let (error, at) = single_support_error(|c| {
-        c.constraints.clearance_ramp_s = 0.0;
-        c.constraints.clearance_catch_up_s = 0.03;
-    });
-    eprintln!("single support, clearance catch-up: worst relative error {error:.2e} ({at})");
-    assert!(error < 1e-6, "{error:e}: {at}");
+    for heel_clearance in [0.01, 0.3] {
+        let (error, at) = single_support_error(|c| {
+            c.constraints.clearance_ramp_s = 0.0;
+            c.constraints.heel_clearance_m = heel_clearance;
+            c.constraints.clearance_catch_up_s = 0.03;
+        });
+        eprintln!(
+            "single support, clearance catch-up, heel clearance {heel_clearance} m: \
+             worst relative error {error:.2e} ({at})"
+        );
+        assert!(error < 1e-6, "{error:e}: {at}");
+    }
 }
 
 /// The same single support with the foot-placement cost on and its limit at −1 step length

@@ -515,11 +515,12 @@ pub struct ConstraintSettings {
     /// full clearance at the first node, a few milliseconds ahead, where no torque can lift
     /// the foot in time: that solve fails, and the plant runs on a stale plan that lets the
     /// foot sink further (IC trial 16 dragged its swing toe for 19 ms that way; docs/mpc.md,
-    /// stop 35). The ground itself stays a hard bound at every node. Default 0.03, chosen by
-    /// measurement against 0 (off; 0.4.4), 0.02 and 0.05: the only one of them with the six
-    /// single cycles within every bound and 15 of the IC study's 20 trials at the target
-    /// (0: 13, 0.02 and 0.05: 14), and as many strides over sixteen inputs as off or more;
-    /// the faithful preset has none (0).
+    /// stop 35). The rows still ask for the point to stay above the ground at every node;
+    /// the ramp starts afresh at each step. Default 0.03, chosen by measurement against 0
+    /// (off; 0.4.4), 0.02 and 0.05: all four keep the six single cycles within every bound,
+    /// and 0.03 is the only one with 15 of the IC study's 20 trials at the target (0: 13;
+    /// 0.02 and 0.05: 14), walking as many strides over sixteen inputs as off or more. The
+    /// faithful preset has none (0).
     #[serde(default = "clearance_catch_up")]
     pub clearance_catch_up_s: f64,
     /// Smallest vertical force at each pinned contact point before the period's end (N).

@@ -1511,6 +1511,87 @@ mod tests {
         (out, end)
     }
 
+    /// The clearance catch-up (`constraints.clearance_catch_up_s`) scales a swing point's
+    /// clearance rows by min(1, (t_k − t₀)/T_c) when the point starts below its clearance,
+    /// and leaves them alone otherwise. From the first Table 4.1 toe-off pose (the toe-off
+    /// ramp off, so that the first step asks for the full clearance) the swing toe starts at
+    /// the ground and its rows change by exactly c·(1 − s_k); the swing heel starts above its
+    /// 1 cm and its rows do not change, unless its clearance is raised above its height.
+    #[test]
+    fn the_clearance_catch_up_ramps_in_the_rows_of_a_point_below_its_clearance() {
+        use std::collections::HashMap;
+        let rows = |heel_clearance: f64, catch_up_s: f64| {
+            let mut config = MpcConfig::default_preset();
+            config.constraints.clearance_ramp_s = 0.0;
+            config.constraints.heel_clearance_m = heel_clearance;
+            config.constraints.clearance_catch_up_s = catch_up_s;
+            let prepared = subject2_normal(config.clone());
+            let state = crate::study::first_table_4_1_toe_off(&prepared).expect("a pose");
+            let mut controller = prepared.period_controller(1, &state);
+            let (setup, law, x0, active) = controller.first_step_parts(&state);
+            let mut problem = MpcProblem::new(
+                &setup,
+                &config,
+                &controller.internal,
+                &law,
+                state.t,
+                x0,
+                active,
+            );
+            let z = problem.initial_point();
+            let mut out = crate::solver::NlpEval::new(crate::solver::Nlp::dims(&problem));
+            crate::solver::Nlp::evaluate(
+                &mut problem,
+                &z,
+                crate::solver::EvalLevel::Values,
+                &mut out,
+            )
+            .expect("the point evaluates");
+            let times = problem.rollout.times.clone();
+            let values: HashMap<String, f64> = (0..out.c_ineq.len())
+                .map(|r| (problem.inequality_description(r), out.c_ineq[r]))
+                .collect();
+            (values, times)
+        };
+        // Subject 2's first single support: the right foot swings (heel 0, toe 1).
+        let swing_row = |node: usize, point: usize| {
+            format!(
+                "Above {{ node: {node}, point: {point}, swing_heel: Some({}) }}",
+                point == 0
+            )
+        };
+        for (heel_clearance, point, catches_up) in
+            [(0.01, 1, true), (0.01, 0, false), (0.3, 0, true)]
+        {
+            let (off, times) = rows(heel_clearance, 0.0);
+            let (on, _) = rows(heel_clearance, 0.03);
+            let clearance = if point == 0 { heel_clearance } else { 0.01 };
+            let (mut early, mut checked) = (0, 0);
+            for (node, &t) in times.iter().enumerate().skip(1) {
+                let Some(&without) = off.get(&swing_row(node, point)) else {
+                    continue;
+                };
+                let with = on[&swing_row(node, point)];
+                let share = ((t - times[0]) / 0.03).min(1.0);
+                let expected = if catches_up {
+                    clearance * (1.0 - share)
+                } else {
+                    0.0
+                };
+                assert!(
+                    (without - with - expected).abs() < 1e-12,
+                    "point {point} node {node}: {without} - {with} against {expected}"
+                );
+                checked += 1;
+                early += usize::from(share < 1.0);
+            }
+            assert!(
+                early >= 2 && checked > early,
+                "point {point}: {early} of {checked} rows early"
+            );
+        }
+    }
+
     /// The prediction's sensitivities over the live prefix of columns (`rollout::Scratch`)
     /// equal those with every column carried from the start, entry for entry (compared with
     /// `==`, so +0.0 and −0.0 count as equal), in the NLP's gradient, Gauss–Newton Hessian
@@ -1809,7 +1890,8 @@ mod tests {
 
     /// The steering rule and the QP solver reach the SQP settings of every step: the default
     /// preset's are the fraction rule and the dense interior point (since 0.2.0), the faithful
-    /// one keeps N&W's exact rule, Clarabel and the heel aimed at the ground.
+    /// one keeps N&W's exact rule, Clarabel and the heel aimed at the ground (and has no
+    /// clearance catch-up, 0.5.0's default).
     #[test]
     fn the_steering_rule_and_the_qp_method_reach_the_solver() {
         use crate::solver::QpMethod;
@@ -1821,6 +1903,8 @@ mod tests {
         assert!(faithful.mpc.exact_feasibility_steering);
         assert_eq!(faithful.mpc.qp_method, QpMethod::Clarabel);
         assert_eq!(faithful.constraints.heel_strike_depth_m, 0.0);
+        assert_eq!(default.constraints.clearance_catch_up_s, 0.03);
+        assert_eq!(faithful.constraints.clearance_catch_up_s, 0.0);
         for mut config in [default, faithful] {
             for exact in [false, true] {
                 config.mpc.exact_feasibility_steering = exact;

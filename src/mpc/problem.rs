@@ -1188,6 +1188,7 @@ impl<'a> MpcProblem<'a> {
         }
         let share = since.max(0.0);
         if !clearance.gradient.is_empty() {
+            // (Derivatives asked for: `clearance` gives gradients exactly then.)
             let rate = if since > 0.0 {
                 1.0 / c.clearance_catch_up_s
             } else {
@@ -1644,21 +1645,27 @@ impl<'a> MpcProblem<'a> {
                 let mut value = setup.ground_y - c.ground_tolerance_m - p[*point][1];
                 if let Some(is_heel) = swing_heel {
                     value = setup.ground_y - p[*point][1];
-                    let (heel_c, mut toe_c) = self.clearance(*node, end_time, derivatives);
-                    if *node == self.rollout.nodes() - 1
-                        && c.toe_height_at_heel_strike_m > toe_c.value
-                    {
-                        // The foot lands on its heel, toe up (about 20° in normal gait).
-                        toe_c = Row {
-                            value: c.toe_height_at_heel_strike_m,
-                            gradient: vec![0.0; self.rollout.nz],
-                        };
-                    }
+                    let (heel_c, toe_c) = self.clearance(*node, end_time, derivatives);
                     let mut clearance = if *is_heel { heel_c } else { toe_c };
                     if c.clearance_catch_up_s > 0.0 && *node > 0 {
                         let (start, _) = points(0);
                         let start_height = start[*point][1] - setup.ground_y;
                         self.catch_up(&mut clearance, *node, *is_heel, start_height, end_time);
+                    }
+                    if !*is_heel
+                        && *node == self.rollout.nodes() - 1
+                        && c.toe_height_at_heel_strike_m > clearance.value
+                    {
+                        // The foot lands on its heel, toe up (about 20° in normal gait); the
+                        // catch-up relaxes the clearance only, not this landing posture.
+                        clearance = Row {
+                            value: c.toe_height_at_heel_strike_m,
+                            gradient: if derivatives {
+                                vec![0.0; self.rollout.nz]
+                            } else {
+                                Vec::new()
+                            },
+                        };
                     }
                     if clearance.value > 0.0 {
                         value = setup.ground_y + clearance.value - p[*point][1];
