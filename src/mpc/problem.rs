@@ -1163,6 +1163,8 @@ impl<'a> MpcProblem<'a> {
     /// ∂c_k/∂z · s_k + c_k · ∂s_k/∂t_k · ∂t_k/∂z. It applies when the point's height at t₀
     /// (m above the ground) is below the full clearance there (the heel's as it ramps out
     /// toward heel strike), and not within the toe-off ramp, which is a catch-up already.
+    /// The heel's ramp-out follows the iterate's end time, so a solve that moves the end can
+    /// switch this on or off between iterations (a kink the gradient does not see).
     fn catch_up(
         &self,
         clearance: &mut Row,
