@@ -1492,12 +1492,13 @@ mod tests {
     }
 
     /// The first step's NLP of `controller` at `at`, evaluated (values only) at its initial
-    /// point: the evaluation and the prediction's end state.
-    fn first_step_values(
+    /// point, handed with its evaluation to `inspect`.
+    fn inspect_first_step<R>(
         controller: &mut PeriodController,
         config: &MpcConfig,
         at: &PlantState,
-    ) -> (crate::solver::NlpEval, crate::internal::State) {
+        inspect: impl FnOnce(&MpcProblem, crate::solver::NlpEval) -> R,
+    ) -> R {
         use crate::solver::{EvalLevel, Nlp, NlpEval};
         let (setup, law, x0, active) = controller.first_step_parts(at);
         let mut problem =
@@ -1507,8 +1508,18 @@ mod tests {
         problem
             .evaluate(&z, EvalLevel::Values, &mut out)
             .expect("the point evaluates");
-        let end = *problem.rollout.states.last().expect("a prediction");
-        (out, end)
+        inspect(&problem, out)
+    }
+
+    /// [`inspect_first_step`]'s evaluation and the prediction's end state.
+    fn first_step_values(
+        controller: &mut PeriodController,
+        config: &MpcConfig,
+        at: &PlantState,
+    ) -> (crate::solver::NlpEval, crate::internal::State) {
+        inspect_first_step(controller, config, at, |problem, out| {
+            (out, *problem.rollout.states.last().expect("a prediction"))
+        })
     }
 
     /// The clearance catch-up (`constraints.clearance_catch_up_s`) scales a swing point's
@@ -1528,30 +1539,12 @@ mod tests {
             let prepared = subject2_normal(config.clone());
             let state = crate::study::first_table_4_1_toe_off(&prepared).expect("a pose");
             let mut controller = prepared.period_controller(1, &state);
-            let (setup, law, x0, active) = controller.first_step_parts(&state);
-            let mut problem = MpcProblem::new(
-                &setup,
-                &config,
-                &controller.internal,
-                &law,
-                state.t,
-                x0,
-                active,
-            );
-            let z = problem.initial_point();
-            let mut out = crate::solver::NlpEval::new(crate::solver::Nlp::dims(&problem));
-            crate::solver::Nlp::evaluate(
-                &mut problem,
-                &z,
-                crate::solver::EvalLevel::Values,
-                &mut out,
-            )
-            .expect("the point evaluates");
-            let times = problem.rollout.times.clone();
-            let values: HashMap<String, f64> = (0..out.c_ineq.len())
-                .map(|r| (problem.inequality_description(r), out.c_ineq[r]))
-                .collect();
-            (values, times)
+            inspect_first_step(&mut controller, &config, &state, |problem, out| {
+                let values: HashMap<String, f64> = (0..out.c_ineq.len())
+                    .map(|r| (problem.inequality_description(r), out.c_ineq[r]))
+                    .collect();
+                (values, problem.rollout.times.clone())
+            })
         };
         // Subject 2's first single support: the right foot swings (heel 0, toe 1).
         let swing_row = |node: usize, point: usize| {

@@ -1121,20 +1121,8 @@ impl<'a> MpcProblem<'a> {
         let c = &self.config.constraints;
         let t = self.rollout.times[k];
         let ramp = c.clearance_ramp_s.max(1e-9);
-        let since = (t - self.setup.start_time) / ramp;
-        let up = since.clamp(0.0, 1.0);
-        let dup_dt = if (0.0..1.0).contains(&since) {
-            1.0 / ramp
-        } else {
-            0.0
-        };
-        let remaining = (end_time - t) / ramp;
-        let down = remaining.clamp(0.0, 1.0);
-        let ddown = if (0.0..1.0).contains(&remaining) {
-            1.0 / ramp
-        } else {
-            0.0
-        };
+        let (up, dup_dt) = linear_ramp(t - self.setup.start_time, ramp);
+        let (down, ddown) = linear_ramp(end_time - t, ramp);
         let mut toe = Row {
             value: c.toe_clearance_m * up,
             gradient: Vec::new(),
@@ -1179,23 +1167,16 @@ impl<'a> MpcProblem<'a> {
             return;
         }
         let start_clearance = if is_heel {
-            let ramp = c.clearance_ramp_s.max(1e-9);
-            c.heel_clearance_m * ((end_time - t0) / ramp).clamp(0.0, 1.0)
+            c.heel_clearance_m * linear_ramp(end_time - t0, c.clearance_ramp_s.max(1e-9)).0
         } else {
             c.toe_clearance_m
         };
-        let since = (self.rollout.times[k] - t0) / c.clearance_catch_up_s;
-        if start_height >= start_clearance || since >= 1.0 {
+        let (share, rate) = linear_ramp(self.rollout.times[k] - t0, c.clearance_catch_up_s);
+        if start_height >= start_clearance || share >= 1.0 {
             return;
         }
-        let share = since.max(0.0);
         if !clearance.gradient.is_empty() {
             // (Derivatives asked for: `clearance` gives gradients exactly then.)
-            let rate = if since > 0.0 {
-                1.0 / c.clearance_catch_up_s
-            } else {
-                0.0
-            };
             for (g, d) in clearance.gradient.iter_mut().zip(self.dtime(k)) {
                 *g = *g * share + clearance.value * rate * d;
             }
@@ -1907,6 +1888,19 @@ impl<'a> MpcProblem<'a> {
         all.truncate(count);
         Ok(all)
     }
+}
+
+/// A linear ramp from 0 to 1 over `span` (s > 0): its value after `elapsed` s,
+/// clamp(elapsed/span, 0, 1), and its rate, 1/span while it rises (0 ≤ elapsed/span < 1)
+/// and 0 outside.
+fn linear_ramp(elapsed: f64, span: f64) -> (f64, f64) {
+    let share = elapsed / span;
+    let rate = if (0.0..1.0).contains(&share) {
+        1.0 / span
+    } else {
+        0.0
+    };
+    (share.clamp(0.0, 1.0), rate)
 }
 
 impl Nlp for MpcProblem<'_> {
